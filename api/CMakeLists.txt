@@ -1,0 +1,11 @@
+# JSON and HTTP mapping, and the command line: the outermost layer.
+add_library(segscale_api
+  json/scene_json.cpp
+  cli/commands.cpp
+)
+target_link_libraries(segscale_api PUBLIC segscale_server segscale_engine nlohmann_json::nlohmann_json
+  PRIVATE CLI11::CLI11)
+
+add_executable(segscale cli/main.cpp)
+target_link_libraries(segscale PRIVATE segscale_api)
+set_target_properties(segscale PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})

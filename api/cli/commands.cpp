@@ -1,0 +1,142 @@
+#include "api/cli/commands.h"
+
+#include <CLI/CLI.hpp>
+#include <fstream>
+#include <iostream>
+#include <sstream>
+
+#include "api/json/scene_json.h"
+#include "engine/scene/presets.h"
+#include "engine/scene/stability.h"
+
+namespace segscale::cli {
+namespace {
+
+using nlohmann::json;
+
+struct SceneArgs {
+  std::string file;
+  std::string preset;
+  std::string scale = "quick";
+  std::int64_t seed = -1;
+};
+
+void add_scene_options(CLI::App* cmd, SceneArgs& a) {
+  cmd->add_option("scene", a.file, "scene JSON file (or use --preset)");
+  cmd->add_option("--preset", a.preset, "a preset name: S1..S5, L1..L5, M1..M3");
+  cmd->add_option("--scale", a.scale, "paper or quick (default quick)");
+  cmd->add_option("--seed", a.seed, "random seed (non-negative integer)");
+}
+
+void print_problems(const Status& st, std::ostream& err) {
+  err << "segscale: invalid scene\n";
+  for (const auto& p : st.problems()) err << "  " << p.message << "\n";
+  if (st.problems().empty()) err << "  " << st.message() << "\n";
+}
+
+// Builds the scene JSON from a file or a preset and parses it; prints problems and returns
+// nullopt when the input is invalid.
+std::optional<api::Scene> load_scene(const SceneArgs& a, std::ostream& err) {
+  json j;
+  if (!a.file.empty() && !a.preset.empty()) {
+    err << "segscale: give either a scene file or --preset, not both\n";
+    return std::nullopt;
+  }
+  if (!a.file.empty()) {
+    std::ifstream in(a.file);
+    if (!in) {
+      err << "segscale: cannot read scene file '" << a.file << "'\n";
+      return std::nullopt;
+    }
+    std::stringstream ss;
+    ss << in.rdbuf();
+    try {
+      j = json::parse(ss.str());
+    } catch (const json::parse_error& e) {
+      err << "segscale: " << a.file << " is not valid JSON: " << e.what() << "\n";
+      return std::nullopt;
+    }
+  } else if (!a.preset.empty()) {
+    j = {{"kind", "dem"}, {"preset", a.preset}, {"scale", a.scale}};
+  } else {
+    err << "segscale: a scene file or --preset NAME is required\n";
+    return std::nullopt;
+  }
+  if (a.seed >= 0) {
+    if (j.is_object() && j.value("kind", "") == "dem") j["seed"] = a.seed;
+  } else if (a.seed != -1) {
+    err << "segscale: --seed = " << a.seed << " must be a non-negative integer\n";
+    return std::nullopt;
+  }
+  auto r = api::parse_scene(j);
+  if (!r.is_ok()) {
+    print_problems(r.status(), err);
+    return std::nullopt;
+  }
+  return r.value();
+}
+
+int cmd_check(const SceneArgs& a, std::ostream& out, std::ostream& err) {
+  auto scene = load_scene(a, err);
+  if (!scene) return kExitInvalid;
+  if (const auto* dem = std::get_if<DemScene>(&*scene)) {
+    const auto report = analyse_stability(*dem);
+    json j = api::to_json(report);
+    j["particles_estimated"] = dem->estimated_particle_count();
+    j["scene"] = api::to_json(*dem);
+    out << j.dump(2) << "\n";
+    if (!report.runnable) {
+      err << "segscale: the scene cannot be integrated stably:\n";
+      for (const auto& p : report.problems) err << "  " << p << "\n";
+      err << "  recommended: \"dt_s\": " << report.dt_recommended_s << " (or \"dt_s\": \"auto\")\n";
+      return kExitUnstable;
+    }
+    return kExitOk;
+  }
+  const auto& cont = std::get<ContinuumScene>(*scene);
+  out << json{{"runnable", true}, {"kind", "continuum"}, {"scene", api::to_json(cont)}}.dump(2)
+      << "\n";
+  return kExitOk;
+}
+
+int cmd_presets(std::ostream& out) {
+  for (const auto& p : dem_presets()) out << p.name << "\t" << p.description << "\n";
+  out << "\nscales:\n";
+  for (const auto& s : dem_scales()) out << "  " << s.name << "\t" << s.description << "\n";
+  return kExitOk;
+}
+
+}  // namespace
+
+int run(int argc, const char* const* argv, std::ostream& out, std::ostream& err) {
+  CLI::App app{"segscale: shear-driven particle-size segregation, DEM and continuum"};
+  app.require_subcommand(1);
+  SceneArgs check_args;
+  auto* check = app.add_subcommand("check", "validate a scene and print its stability report");
+  add_scene_options(check, check_args);
+  auto* presets = app.add_subcommand("presets", "list preset names and scales");
+
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::CallForHelp& e) {
+    out << app.help();
+    return kExitOk;
+  } catch (const CLI::CallForAllHelp& e) {
+    out << app.help("", CLI::AppFormatMode::All);
+    return kExitOk;
+  } catch (const CLI::ParseError& e) {
+    err << "segscale: " << e.what() << "\n"
+        << "run 'segscale --help' for usage\n";
+    return kExitInvalid;
+  }
+  try {
+    if (*check) return cmd_check(check_args, out, err);
+    if (*presets) return cmd_presets(out);
+  } catch (const std::exception& e) {
+    err << "segscale: internal error: " << e.what() << "\n";
+    return kExitRunFailed;
+  }
+  return kExitInvalid;
+}
+
+}  // namespace segscale::cli

@@ -1,0 +1,36 @@
+// JSON <-> scene mapping for the public API (INTERFACE.md "Scenes"). Parsing checks the shape
+// (types, unknown keys, enum names, non-finite numbers, each problem with its JSON path), then
+// runs the engine's physical validation; the result is a complete scene with every default
+// filled in. to_json() writes the canonical form, which parses back to the same scene.
+#pragma once
+
+#include <nlohmann/json.hpp>
+#include <string>
+#include <variant>
+
+#include "engine/core/status.h"
+#include "engine/scene/continuum_scene.h"
+#include "engine/scene/dem_scene.h"
+#include "engine/scene/stability.h"
+
+namespace segscale::api {
+
+using Scene = std::variant<DemScene, ContinuumScene>;
+
+// Parses and validates any scene kind. Invalid input: kInvalidArgument with every problem.
+Result<Scene> parse_scene(const nlohmann::json& j);
+// Parses JSON text first; malformed text is a problem on field "" with the parser's message.
+Result<Scene> parse_scene_text(const std::string& text);
+
+nlohmann::json to_json(const DemScene& scene);
+nlohmann::json to_json(const ContinuumScene& scene);
+nlohmann::json to_json(const Scene& scene);
+nlohmann::json to_json(const StabilityReport& report);
+
+// The problems of a failed Status as a JSON array of {field, value, allowed, message}.
+nlohmann::json problems_json(const Status& status);
+
+// Every dem field name accepted in a scene or in its overrides.
+const std::vector<std::string>& dem_field_names();
+
+}  // namespace segscale::api

@@ -1,0 +1,12 @@
+# Pure physics and numerics: no files, no HTTP, no SQL, no JSON.
+add_library(segscale_engine
+  core/status.cpp
+  dem/contact/linear_oscillator.cpp
+  scene/dem_scene.cpp
+  scene/range_check.cpp
+  scene/continuum_scene.cpp
+  scene/presets.cpp
+  scene/stability.cpp
+)
+target_include_directories(segscale_engine PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(segscale_engine PUBLIC Eigen3::Eigen OpenMP::OpenMP_CXX)

@@ -1,0 +1,31 @@
+# Tests mirror the source tree: tests/engine/scene/stability_test.cpp tests engine/scene/stability.
+find_package(GTest REQUIRED)
+include(GoogleTest)
+
+function(segscale_test name source)
+  add_executable(${name} ${source})
+  target_link_libraries(${name} PRIVATE ${ARGN} GTest::gtest GTest::gtest_main)
+  target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR})
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS unit)
+endfunction()
+
+segscale_test(linear_oscillator_test engine/dem/contact/linear_oscillator_test.cpp segscale_engine)
+segscale_test(dem_scene_test engine/scene/dem_scene_test.cpp segscale_engine)
+segscale_test(continuum_scene_test engine/scene/continuum_scene_test.cpp segscale_engine)
+segscale_test(presets_test engine/scene/presets_test.cpp segscale_engine)
+segscale_test(stability_test engine/scene/stability_test.cpp segscale_engine)
+segscale_test(scene_json_test api/json/scene_json_test.cpp segscale_api)
+segscale_test(commands_test api/cli/commands_test.cpp segscale_api)
+
+# The real binary, as a user types it: exit codes are part of the public contract.
+function(segscale_cli_test name expected_rc)
+  add_test(NAME cli.${name}
+    COMMAND ${CMAKE_COMMAND} -DEXPECTED=${expected_rc} -DCMD=$<TARGET_FILE:segscale> "-DARGS=${ARGN}"
+            -P ${CMAKE_CURRENT_SOURCE_DIR}/support/expect_exit.cmake)
+  set_tests_properties(cli.${name} PROPERTIES LABELS cli)
+endfunction()
+segscale_cli_test(check_S1_paper_unstable 3 check --preset S1 --scale paper)
+segscale_cli_test(check_L2_paper_runnable 0 check --preset L2 --scale paper)
+segscale_cli_test(check_unknown_preset 2 check --preset X9)
+segscale_cli_test(check_bad_flag 2 check --no-such-flag)
+segscale_cli_test(presets 0 presets)

@@ -1,0 +1,82 @@
+// The command line in-process: exit codes and output of `segscale check` and `presets`.
+#include "api/cli/commands.h"
+
+#include <gtest/gtest.h>
+
+#include <cstdio>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <sstream>
+#include <vector>
+
+namespace segscale::cli {
+namespace {
+
+struct Outcome {
+  int rc;
+  std::string out, err;
+};
+
+Outcome run_cli(std::vector<const char*> args) {
+  args.insert(args.begin(), "segscale");
+  std::ostringstream out, err;
+  const int rc = run(static_cast<int>(args.size()), args.data(), out, err);
+  return {rc, out.str(), err.str()};
+}
+
+std::string temp_file(const std::string& content) {
+  static int n = 0;
+  const std::string path = ::testing::TempDir() + "scene_" + std::to_string(n++) + ".json";
+  std::ofstream(path) << content;
+  return path;
+}
+
+TEST(CliCheck, UnstablePaperPresetExitsThreeWithReport) {
+  const auto o = run_cli({"check", "--preset", "S1", "--scale", "paper"});
+  EXPECT_EQ(o.rc, kExitUnstable);
+  const auto j = nlohmann::json::parse(o.out);
+  EXPECT_FALSE(j["runnable"].get<bool>());
+  EXPECT_GT(j["problems"].size(), 0u);
+  EXPECT_LT(j["dt_recommended_s"].get<double>(), 1e-6);
+  EXPECT_NE(o.err.find("recommended"), std::string::npos);
+}
+
+TEST(CliCheck, RunnablePresetExitsZero) {
+  const auto o = run_cli({"check", "--preset", "L2", "--scale", "paper"});
+  EXPECT_EQ(o.rc, kExitOk) << o.err;
+  EXPECT_TRUE(nlohmann::json::parse(o.out)["runnable"].get<bool>());
+}
+
+TEST(CliCheck, SceneFile) {
+  const auto ok = temp_file(R"({"kind":"dem","preset":"S1","scale":"paper","dt_s":"auto"})");
+  EXPECT_EQ(run_cli({"check", ok.c_str()}).rc, kExitOk);
+  const auto cont = temp_file(R"({"kind":"continuum","phibar_s":0.5})");
+  EXPECT_EQ(run_cli({"check", cont.c_str()}).rc, kExitOk);
+}
+
+TEST(CliCheck, InvalidInputExitsTwoWithTheFieldOnStderr) {
+  const auto bad = temp_file(R"({"kind":"dem","preset":"L2","overrides":{"width_m":-1}})");
+  const auto o = run_cli({"check", bad.c_str()});
+  EXPECT_EQ(o.rc, kExitInvalid);
+  EXPECT_NE(o.err.find("overrides.width_m"), std::string::npos) << o.err;
+  EXPECT_TRUE(o.out.empty());
+
+  const auto broken = temp_file("{not json");
+  EXPECT_EQ(run_cli({"check", broken.c_str()}).rc, kExitInvalid);
+  EXPECT_EQ(run_cli({"check", "/nonexistent/scene.json"}).rc, kExitInvalid);
+  EXPECT_EQ(run_cli({"check"}).rc, kExitInvalid);
+  EXPECT_EQ(run_cli({"check", "--preset", "L2", "--scale", "huge"}).rc, kExitInvalid);
+  EXPECT_EQ(run_cli({"check", "--preset", "L2", "--seed", "-4"}).rc, kExitInvalid);
+  EXPECT_EQ(run_cli({"frobnicate"}).rc, kExitInvalid);
+}
+
+TEST(CliPresets, ListsAllThirteen) {
+  const auto o = run_cli({"presets"});
+  EXPECT_EQ(o.rc, kExitOk);
+  for (const char* n : {"S1", "S5", "L1", "L5", "M1", "M3", "paper", "quick"}) {
+    EXPECT_NE(o.out.find(n), std::string::npos) << n;
+  }
+}
+
+}  // namespace
+}  // namespace segscale::cli

@@ -1,0 +1,149 @@
+// JSON shape checking of scenes: unknown keys, wrong types, enum names, overrides, and the
+// canonical form that parses back to the same scene.
+#include "api/json/scene_json.h"
+
+#include <gtest/gtest.h>
+
+namespace segscale::api {
+namespace {
+
+using nlohmann::json;
+
+Status fails(const json& j) {
+  auto r = parse_scene(j);
+  EXPECT_FALSE(r.is_ok()) << j.dump();
+  return r.status();
+}
+
+std::string first_field(const json& j) {
+  const auto st = fails(j);
+  return st.problems().empty() ? "<none>" : st.problems().front().field;
+}
+
+TEST(SceneJson, PresetWithOverrides) {
+  auto r = parse_scene(json::parse(
+      R"({"kind":"dem","preset":"L2","scale":"paper","seed":7,"overrides":{"dt_s":"auto","friction":0.3}})"));
+  ASSERT_TRUE(r.is_ok()) << r.status().message();
+  const auto& s = std::get<DemScene>(r.value());
+  EXPECT_EQ(s.seed, 7u);
+  EXPECT_TRUE(s.dt_auto);
+  EXPECT_EQ(s.friction, 0.3);
+  EXPECT_EQ(s.large_diameter_m, 3e-3);
+  EXPECT_EQ(s.preset, "L2");
+}
+
+TEST(SceneJson, CanonicalFormRoundTrips) {
+  for (const char* name : {"S1", "L5", "M2"}) {
+    for (const char* scale : {"paper", "quick"}) {
+      auto r = parse_scene({{"kind", "dem"}, {"preset", name}, {"scale", scale}});
+      ASSERT_TRUE(r.is_ok()) << r.status().message();
+      const json canonical = to_json(r.value());
+      auto again = parse_scene(canonical);
+      ASSERT_TRUE(again.is_ok()) << again.status().message() << "\n" << canonical.dump();
+      EXPECT_EQ(to_json(again.value()), canonical);
+    }
+  }
+  ContinuumScene c;
+  c.phibar_s = 0.25;
+  auto rc = parse_scene(to_json(c));
+  ASSERT_TRUE(rc.is_ok()) << rc.status().message();
+  EXPECT_EQ(to_json(rc.value()), to_json(c));
+}
+
+TEST(SceneJson, ExplicitSceneWithoutPreset) {
+  auto r = parse_scene(json::parse(R"({"kind":"dem","intruder":"small","small_diameter_m":0.001,
+      "large_diameter_m":0.0015,"dt_s":5e-7})"));
+  ASSERT_TRUE(r.is_ok()) << r.status().message();
+  const auto& s = std::get<DemScene>(r.value());
+  EXPECT_EQ(s.intruder, Intruder::kSmall);
+  EXPECT_EQ(s.intruder_start_z_frac, 0.9);
+  EXPECT_EQ(s.dt_s, 5e-7);
+}
+
+TEST(SceneJson, UnknownFieldsAreErrorsWithTheirPath) {
+  EXPECT_EQ(first_field(json::parse(R"({"kind":"dem","preset":"L2","dt":1e-6})")), "dt");
+  EXPECT_EQ(first_field(json::parse(R"({"kind":"dem","preset":"L2","overrides":{"fricton":0.2}})")),
+            "overrides.fricton");
+  EXPECT_EQ(first_field(json::parse(R"({"kind":"continuum","phibar_s":0.5,"cell":100})")), "cell");
+}
+
+TEST(SceneJson, WrongTypesNameTheField) {
+  EXPECT_EQ(
+      first_field(json::parse(R"({"kind":"dem","preset":"L2","overrides":{"kn_npm":"stiff"}})")),
+      "overrides.kn_npm");
+  EXPECT_EQ(first_field(json::parse(R"({"kind":"dem","preset":"L2","seed":-3})")), "seed");
+  EXPECT_EQ(first_field(json::parse(R"({"kind":"dem","preset":"L2","seed":1.5})")), "seed");
+  EXPECT_EQ(first_field(json::parse(R"({"kind":"dem","preset":"L2","dt_s":"fast"})")), "dt_s");
+  EXPECT_EQ(first_field(json::parse(R"({"kind":"dem","preset":"L2","damping":"kg/s"})")),
+            "damping");
+  EXPECT_EQ(first_field(json::parse(R"({"kind":"dem","preset":"L2","intruder":"medium"})")),
+            "intruder");
+  EXPECT_EQ(first_field(json::parse(R"({"kind":"dem","preset":"L2","overrides":[1]})")),
+            "overrides");
+  EXPECT_EQ(first_field(json::parse(R"({"kind":"dem","preset":7})")), "preset");
+  EXPECT_EQ(first_field(json::parse(R"({"kind":"continuum","phibar_s":0.5,"cells":12.5})")),
+            "cells");
+  EXPECT_EQ(
+      first_field(json::parse(R"({"kind":"continuum","phibar_s":0.5,"output_times_s":[0,"x"]})")),
+      "output_times_s[1]");
+}
+
+TEST(SceneJson, NonFiniteNumbersAreRefused) {
+  json j = {{"kind", "dem"}, {"preset", "L2"}, {"overrides", {{"p0_pa", INFINITY}}}};
+  const auto st = fails(j);
+  ASSERT_FALSE(st.problems().empty());
+  EXPECT_EQ(st.problems()[0].field, "overrides.p0_pa");
+  EXPECT_NE(st.problems()[0].message.find("finite"), std::string::npos);
+}
+
+TEST(SceneJson, RangeProblemsCarryTheUsersPath) {
+  const auto st =
+      fails(json::parse(R"({"kind":"dem","preset":"L2","overrides":{"polydispersity":1.2}})"));
+  ASSERT_FALSE(st.problems().empty());
+  EXPECT_EQ(st.problems()[0].field, "overrides.polydispersity");
+  EXPECT_NE(st.problems()[0].message.find("overrides.polydispersity = 1.2"), std::string::npos)
+      << st.problems()[0].message;
+  EXPECT_EQ(st.problems()[0].allowed, "[0, 1)");
+}
+
+TEST(SceneJson, SwitchingKindOfSceneDropsTheOtherKindsFields) {
+  auto to_large = parse_scene(json::parse(
+      R"({"kind":"dem","preset":"M2","scale":"paper","overrides":{"intruder":"large"}})"));
+  ASSERT_TRUE(to_large.is_ok()) << to_large.status().message();
+  EXPECT_EQ(std::get<DemScene>(to_large.value()).intruder_start_z_frac, 0.45);
+  auto to_mix = parse_scene(json::parse(
+      R"({"kind":"dem","preset":"L2","overrides":{"intruder":"none","small_fraction":0.3}})"));
+  ASSERT_TRUE(to_mix.is_ok()) << to_mix.status().message();
+  EXPECT_EQ(std::get<DemScene>(to_mix.value()).small_fraction, 0.3);
+  EXPECT_EQ(first_field(json::parse(R"({"kind":"dem","preset":"L2","small_fraction":0.3})")),
+            "small_fraction");
+  EXPECT_EQ(
+      first_field(json::parse(R"({"kind":"dem","preset":"L2","overrides":{"intruder":"none"}})")),
+      "small_fraction");
+}
+
+TEST(SceneJson, KindAndShape) {
+  EXPECT_EQ(first_field(json::parse(R"({"preset":"L2"})")), "kind");
+  EXPECT_EQ(first_field(json::parse(R"({"kind":"fluid"})")), "kind");
+  EXPECT_EQ(first_field(json::parse(R"([1,2])")), "");
+  EXPECT_EQ(first_field(json::parse(R"({"kind":"continuum"})")), "phibar_s");
+  auto bad = parse_scene_text("{\"kind\": \"dem\",");
+  ASSERT_FALSE(bad.is_ok());
+  EXPECT_NE(bad.status().message().find("malformed JSON"), std::string::npos);
+}
+
+TEST(SceneJson, StabilityReportHasTheInterfaceFields) {
+  auto r = parse_scene(json::parse(R"({"kind":"dem","preset":"S1","scale":"paper"})"));
+  ASSERT_TRUE(r.is_ok());
+  const json j = to_json(analyse_stability(std::get<DemScene>(r.value())));
+  for (const char* k : {"runnable", "dt_s", "dt_recommended_s", "contacts", "problems"}) {
+    EXPECT_TRUE(j.contains(k)) << k;
+  }
+  EXPECT_FALSE(j["runnable"].get<bool>());
+  for (const char* k : {"pair", "m_eff_kg", "omega_dt", "tc_over_dt", "zeta", "restitution"}) {
+    EXPECT_TRUE(j["contacts"][0].contains(k)) << k;
+  }
+}
+
+}  // namespace
+}  // namespace segscale::api
