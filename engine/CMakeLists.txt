@@ -2,6 +2,8 @@
 add_library(segscale_engine
   core/status.cpp
   dem/contact/linear_oscillator.cpp
+  dem/system.cpp
+  dem/shear_cell.cpp
   scene/dem_scene.cpp
   scene/range_check.cpp
   scene/continuum_scene.cpp

@@ -29,3 +29,5 @@ segscale_cli_test(check_L2_paper_runnable 0 check --preset L2 --scale paper)
 segscale_cli_test(check_unknown_preset 2 check --preset X9)
 segscale_cli_test(check_bad_flag 2 check --no-such-flag)
 segscale_cli_test(presets 0 presets)
+
+segscale_test(system_test engine/dem/system_test.cpp segscale_engine)

@@ -39,6 +39,8 @@ constexpr DemDouble kDemDoubles[] = {
     {"duration_s", &DemScene::duration_s},
     {"settle_s", &DemScene::settle_s},
     {"sample_every_s", &DemScene::sample_every_s},
+    {"trajectory_every_s", &DemScene::trajectory_every_s},
+    {"bin_width_m", &DemScene::bin_width_m},
 };
 
 constexpr const char* kDemSpecial[] = {

@@ -94,6 +94,8 @@ std::vector<Problem> validate(const DemScene& s) {
   c.positive("duration_s", s.duration_s, 1e5, "s");
   c.non_negative("settle_s", s.settle_s, 1e5, "s");
   c.positive("sample_every_s", s.sample_every_s, inf, "s");
+  c.positive("trajectory_every_s", s.trajectory_every_s, inf, "s");
+  c.positive("bin_width_m", s.bin_width_m, 1.0, "m");
   if (s.intruder == Intruder::kNone) {
     c.check("small_fraction", s.small_fraction, 0, Bound::kClosed, 1, Bound::kClosed);
   }
@@ -108,6 +110,10 @@ std::vector<Problem> validate(const DemScene& s) {
     c.fail("sample_every_s", s.sample_every_s,
            "<= duration_s = " + format_number(s.duration_s) + " s",
            "no sample would be taken during the run");
+  }
+  if (s.bin_width_m > s.height_m / 4) {
+    c.fail("bin_width_m", s.bin_width_m, "<= height_m / 4 = " + format_number(s.height_m / 4) + " m",
+           "a profile needs at least four bins");
   }
   if (!s.dt_auto && s.dt_s > s.sample_every_s) {
     c.fail("dt_s", s.dt_s, "<= sample_every_s = " + format_number(s.sample_every_s) + " s",

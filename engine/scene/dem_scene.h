@@ -62,6 +62,8 @@ struct DemScene {
   double duration_s = 10;  // sheared, measured phase
   double settle_s = 0.5;   // preparation before shear (not measured)
   double sample_every_s = 0.01;
+  double trajectory_every_s = 1e-4;  // intruder position recording interval
+  double bin_width_m = 1.5e-3;       // profile bins and stress planes (MISSION.md section 3)
 
   // Derived quantities used throughout.
   bool is_mixture() const { return intruder == Intruder::kNone; }

@@ -1,0 +1,409 @@
+#include "engine/dem/system.h"
+
+#include <omp.h>
+
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+
+#include "engine/dem/contact/normal.h"
+#include "engine/dem/geometry.h"
+
+namespace segscale::dem {
+
+void Particles::add(double px, double py, double pz, double r, double density, Role ro,
+                    std::uint8_t sp) {
+  x.push_back(px), y.push_back(py), z.push_back(pz);
+  for (auto* v : {&vx, &vy, &vz, &wx, &wy, &wz, &fx, &fy, &fz, &tx, &ty, &tz}) v->push_back(0);
+  radius.push_back(r);
+  const double m = density * 4.0 / 3.0 * std::numbers::pi * r * r * r;
+  mass.push_back(m);
+  // Walls are infinitely heavy for the contact law (and never integrated as free bodies).
+  inv_mass.push_back(is_wall(ro) ? 0.0 : 1.0 / m);
+  inv_inertia.push_back(is_wall(ro) ? 0.0 : 1.0 / (0.4 * m * r * r));
+  role.push_back(ro);
+  species.push_back(sp);
+}
+
+System::System(Particles p, double length_m, double width_m, ContactLaw law, double dt_s,
+               double gravity_mps2, bool bottom_plane)
+    : length_m_(length_m),
+      width_m_(width_m),
+      law_(law),
+      dt_s_(dt_s),
+      gravity_(gravity_mps2),
+      bottom_plane_(bottom_plane) {
+  st_.p = std::move(p);
+  double rmin = INFINITY;
+  for (double r : st_.p.radius) rmin = std::min(rmin, r);
+  // A skin of a tenth of the smallest diameter: rebuilds every few tens of steps in the shear
+  // band, while the list stays short (about 1.3x the number of touching pairs).
+  skin_m_ = st_.p.size() ? 0.2 * rmin : 0;
+}
+
+void System::initialise() {
+  // Cells are sized for the ordinary particles: those up to the 95th percentile radius (plus 5
+  // %). A rare big particle (one 6 mm intruder among 1.5 mm grains) searches a wider block of
+  // cells itself, so it never inflates the cells, and the cost, of the bulk's search.
+  std::vector<double> sorted_r = st_.p.radius;
+  std::sort(sorted_r.begin(), sorted_r.end());
+  const std::size_t n = sorted_r.size();
+  r_cell_m_ = n ? 1.05 * sorted_r[std::min(n - 1, (n * 95) / 100)] : 0;
+  rebuild();
+  if (law_.has_tangential()) compute_forces<true>(nullptr);
+  else compute_forces<false>(nullptr);
+}
+
+bool System::needs_rebuild() const {
+  const auto& p = st_.p;
+  const double lim = 0.25 * skin_m_ * skin_m_;  // half the skin, squared
+  const std::size_t n = p.size();
+  for (std::size_t i = 0; i < n; ++i) {
+    const double dx = min_image(p.x[i] - st_.ref_x[i], length_m_);
+    const double dy = min_image(p.y[i] - st_.ref_y[i], width_m_);
+    const double dz = p.z[i] - st_.ref_z[i];
+    if (dx * dx + dy * dy + dz * dz > lim) return true;
+  }
+  return false;
+}
+
+void System::rebuild() {
+  auto& p = st_.p;
+  const std::size_t n = p.size();
+  for (std::size_t i = 0; i < n; ++i) {
+    p.x[i] = wrap(p.x[i], length_m_);
+    p.y[i] = wrap(p.y[i], width_m_);
+  }
+  st_.ref_x = p.x, st_.ref_y = p.y, st_.ref_z = p.z;
+  ++st_.rebuilds;
+
+  const double r_cell = r_cell_m_;
+  auto is_big = [&](std::size_t i) { return p.radius[i] > r_cell; };
+  const double cs = 2 * r_cell + skin_m_;
+  const int nx = std::max(1, int(length_m_ / cs)), ny = std::max(1, int(width_m_ / cs));
+  double zmin = INFINITY, zmax = -INFINITY;
+  for (std::size_t i = 0; i < n; ++i) zmin = std::min(zmin, p.z[i]), zmax = std::max(zmax, p.z[i]);
+  const int nz = std::max(1, int((zmax - zmin) / cs) + 1);
+  const double csx = length_m_ / nx, csy = width_m_ / ny;
+  auto cell_of = [&](std::size_t i, int& cx, int& cy, int& cz) {
+    cx = std::min(nx - 1, int(p.x[i] / csx));
+    cy = std::min(ny - 1, int(p.y[i] / csy));
+    cz = std::min(nz - 1, int((p.z[i] - zmin) / cs));
+  };
+  const std::size_t ncell = std::size_t(nx) * ny * nz;
+  std::vector<std::int32_t> cell_start(ncell + 1, 0), cell_items(n), cell_idx(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    int cx, cy, cz;
+    cell_of(i, cx, cy, cz);
+    cell_idx[i] = std::int32_t((std::size_t(cz) * ny + cy) * nx + cx);
+    ++cell_start[cell_idx[i] + 1];
+  }
+  for (std::size_t c = 0; c < ncell; ++c) cell_start[c + 1] += cell_start[c];
+  {
+    std::vector<std::int32_t> fill(cell_start.begin(), cell_start.end() - 1);
+    for (std::size_t i = 0; i < n; ++i) cell_items[fill[cell_idx[i]]++] = std::int32_t(i);
+  }
+
+  NeighborList old = std::move(st_.list);
+  NeighborList& nl = st_.list;
+  nl = NeighborList{};
+  nl.start.assign(n + 1, 0);
+  const bool hist = law_.has_tangential();
+  nl.partner.reserve(old.partner.size() + n);
+
+  // Offsets along one periodic axis covering +-reach cells, each distinct cell once.
+  auto axis_offsets = [](int reach, int ncells) {
+    std::vector<int> v;
+    if (2 * reach + 1 >= ncells) {
+      for (int k = 0; k < ncells; ++k) v.push_back(k);  // absolute cells
+    } else {
+      for (int k = -reach; k <= reach; ++k) v.push_back(k);
+    }
+    return v;
+  };
+  auto consider = [&](std::size_t i, std::size_t j) {
+    if (is_wall(p.role[i]) && is_wall(p.role[j])) return;
+    const double dx = min_image(p.x[i] - p.x[j], length_m_);
+    const double dy = min_image(p.y[i] - p.y[j], width_m_);
+    const double dz = p.z[i] - p.z[j];
+    const double cut = p.radius[i] + p.radius[j] + skin_m_;
+    if (dx * dx + dy * dy + dz * dz < cut * cut) nl.partner.push_back(std::int32_t(j));
+  };
+  for (std::size_t i = 0; i < n; ++i) {
+    nl.start[i] = std::int32_t(nl.partner.size());
+    int cx, cy, cz;
+    cell_of(i, cx, cy, cz);
+    const bool big = is_big(i);
+    const int rx = big ? int(std::ceil((p.radius[i] + r_cell + skin_m_) / csx)) : 1;
+    const int ry = big ? int(std::ceil((p.radius[i] + r_cell + skin_m_) / csy)) : 1;
+    const int rz = big ? int(std::ceil((p.radius[i] + r_cell + skin_m_) / cs)) : 1;
+    const bool absx = 2 * rx + 1 >= nx, absy = 2 * ry + 1 >= ny;
+    const auto ox = axis_offsets(rx, nx), oy = axis_offsets(ry, ny);
+    for (int dz = -rz; dz <= rz; ++dz) {
+      const int z = cz + dz;
+      if (z < 0 || z >= nz) continue;
+      for (int oyv : oy) {
+        const int y = absy ? oyv : ((cy + oyv) % ny + ny) % ny;
+        for (int oxv : ox) {
+          const int x = absx ? oxv : ((cx + oxv) % nx + nx) % nx;
+          const std::size_t c = (std::size_t(z) * ny + y) * nx + x;
+          for (std::int32_t k = cell_start[c]; k < cell_start[c + 1]; ++k) {
+            const std::size_t j = std::size_t(cell_items[k]);
+            if (j == i) continue;
+            // Ownership of a pair: an ordinary pair belongs to its lower index; a pair with a
+            // big particle belongs to the big one (to the lower index if both are big).
+            const bool jbig = is_big(j);
+            if (big) {
+              if (jbig && j < i) continue;
+            } else {
+              if (jbig || j < i) continue;
+            }
+            consider(i, j);
+          }
+        }
+      }
+    }
+  }
+  nl.start[n] = std::int32_t(nl.partner.size());
+
+  if (hist) {
+    const std::size_t m = nl.partner.size();
+    nl.hx.assign(m, 0), nl.hy.assign(m, 0), nl.hz.assign(m, 0);
+    if (!old.start.empty()) {
+      for (std::size_t i = 0; i < n; ++i) {
+        const auto ob = old.start[i], oe = old.start[i + 1];
+        for (auto e = nl.start[i]; e < nl.start[i + 1]; ++e) {
+          for (auto o = ob; o < oe; ++o) {
+            if (old.partner[o] == nl.partner[e]) {
+              nl.hx[e] = old.hx[o], nl.hy[e] = old.hy[o], nl.hz[e] = old.hz[o];
+              break;
+            }
+          }
+        }
+      }
+    }
+  }
+}
+
+template <bool kTangential>
+void System::compute_forces(PlaneForces* planes) {
+  auto& p = st_.p;
+  auto& nl = st_.list;
+  const std::size_t n = p.size();
+  const int nt = threads_;
+  const double kn = law_.kn_npm, kt = law_.kt_npm, mu = law_.friction, dt = dt_s_;
+  const double gn = law_.gamma_n, gt = law_.gamma_t;
+  const bool pem = law_.per_effective_mass;
+  const double L = length_m_, W = width_m_;
+  const std::size_t np = planes ? planes->fz_n.size() : 0;
+  if (scratch_.size() != std::size_t(nt)) scratch_.assign(nt, {});
+  double max_overlap = 0;
+
+#pragma omp parallel num_threads(nt) reduction(max : max_overlap)
+  {
+    const int t = omp_get_thread_num();
+    auto& buf = scratch_[t];
+    buf.assign(6 * n + 2 * np, 0.0);
+    double* fx = buf.data();
+    double* fy = fx + n;
+    double* fz = fy + n;
+    double* tx = fz + n;
+    double* ty = tx + n;
+    double* tz = ty + n;
+    double* pfx = tz + n;
+    double* pfz = pfx + np;
+#pragma omp for schedule(static)
+    for (std::size_t i = 0; i < n; ++i) {
+      const double xi = p.x[i], yi = p.y[i], zi = p.z[i], ri = p.radius[i];
+      const double imi = p.inv_mass[i];
+      for (auto e = nl.start[i]; e < nl.start[i + 1]; ++e) {
+        const std::size_t j = std::size_t(nl.partner[e]);
+        const double dx = min_image(xi - p.x[j], L);
+        const double dy = min_image(yi - p.y[j], W);
+        const double dz = zi - p.z[j];
+        const double rsum = ri + p.radius[j];
+        const double r2 = dx * dx + dy * dy + dz * dz;
+        if (r2 >= rsum * rsum) {
+          if constexpr (kTangential) nl.hx[e] = nl.hy[e] = nl.hz[e] = 0;
+          continue;
+        }
+        const double r = std::sqrt(r2);
+        const double overlap = rsum - r;
+        const double inv_r = 1.0 / r;
+        const Vec3 nrm{dx * inv_r, dy * inv_r, dz * inv_r};
+        const double rj = p.radius[j];
+        max_overlap = std::max(max_overlap, overlap / (2 * std::min(ri, rj)));
+        const double m_eff = 1.0 / (imi + p.inv_mass[j]);
+        // Relative velocity of i's contact point against j's: v_i - v_j - (ri w_i + rj w_j) x n.
+        const double ox = ri * p.wx[i] + rj * p.wx[j];
+        const double oy = ri * p.wy[i] + rj * p.wy[j];
+        const double oz = ri * p.wz[i] + rj * p.wz[j];
+        const double vrx = p.vx[i] - p.vx[j] - (oy * nrm.z - oz * nrm.y);
+        const double vry = p.vy[i] - p.vy[j] - (oz * nrm.x - ox * nrm.z);
+        const double vrz = p.vz[i] - p.vz[j] - (ox * nrm.y - oy * nrm.x);
+        const double vn = vrx * nrm.x + vry * nrm.y + vrz * nrm.z;
+        const double fn = normal_force_n(overlap, vn, kn, pem ? gn * m_eff : gn);
+        double fxi = fn * nrm.x, fyi = fn * nrm.y, fzi = fn * nrm.z;
+        if constexpr (kTangential) {
+          const Vec3 vt{vrx - vn * nrm.x, vry - vn * nrm.y, vrz - vn * nrm.z};
+          Vec3 xi_t{nl.hx[e], nl.hy[e], nl.hz[e]};
+          const Vec3 ft = tangential_force_n(xi_t, nrm, vt, dt, kt, pem ? gt * m_eff : gt, mu, fn);
+          nl.hx[e] = xi_t.x, nl.hy[e] = xi_t.y, nl.hz[e] = xi_t.z;
+          fxi += ft.x, fyi += ft.y, fzi += ft.z;
+          // Torque r x F with the contact point at -ri n from i and +rj n from j (force -F_t).
+          const double cx = nrm.y * ft.z - nrm.z * ft.y;
+          const double cy = nrm.z * ft.x - nrm.x * ft.z;
+          const double cz = nrm.x * ft.y - nrm.y * ft.x;
+          tx[i] -= ri * cx, ty[i] -= ri * cy, tz[i] -= ri * cz;
+          tx[j] -= rj * cx, ty[j] -= rj * cy, tz[j] -= rj * cz;
+        }
+        fx[i] += fxi, fy[i] += fyi, fz[i] += fzi;
+        fx[j] -= fxi, fy[j] -= fyi, fz[j] -= fzi;
+        if (np) {
+          const double zj = p.z[j];
+          const double zlo = std::min(zi, zj), zhi = std::max(zi, zj);
+          const double sgn = zi > zj ? 1.0 : -1.0;  // force on the upper particle
+          const long k0 = std::max(0L, long(std::ceil((zlo - planes->z0_m) / planes->dz_m)));
+          const long k1 = std::min(long(np) - 1, long(std::floor((zhi - planes->z0_m) / planes->dz_m)));
+          for (long k = k0; k <= k1; ++k) {
+            const double zk = planes->z0_m + k * planes->dz_m;
+            if (zk <= zlo || zk >= zhi) continue;
+            pfx[k] += sgn * fxi, pfz[k] += sgn * fzi;
+          }
+        }
+      }
+    }
+  }
+  // Reduce per-thread buffers in thread order: the same bits for the same thread count.
+  std::fill(p.fx.begin(), p.fx.end(), 0.0);
+  std::fill(p.fy.begin(), p.fy.end(), 0.0);
+  std::fill(p.fz.begin(), p.fz.end(), 0.0);
+  std::fill(p.tx.begin(), p.tx.end(), 0.0);
+  std::fill(p.ty.begin(), p.ty.end(), 0.0);
+  std::fill(p.tz.begin(), p.tz.end(), 0.0);
+  for (int t = 0; t < nt; ++t) {
+    const double* b = scratch_[t].data();
+    for (std::size_t i = 0; i < n; ++i) {
+      p.fx[i] += b[i], p.fy[i] += b[n + i], p.fz[i] += b[2 * n + i];
+      p.tx[i] += b[3 * n + i], p.ty[i] += b[4 * n + i], p.tz[i] += b[5 * n + i];
+    }
+    for (std::size_t k = 0; k < np; ++k) {
+      planes->fx_n[k] += b[6 * n + k];
+      planes->fz_n[k] += b[6 * n + np + k];
+    }
+  }
+  stats_.max_overlap_frac = max_overlap;
+
+  // Body forces, preparation drag and the flat backing planes (frictionless: they only keep
+  // grains from slipping through the gaps of the wall-particle layers).
+  auto& lid = st_.lid;
+  const double plane_top = lid.ref_z_m + lid.plane_offset_m;
+  double lid_fz = 0;
+  const double drag = st_.drag_tau_s > 0 ? 1.0 / st_.drag_tau_s : 0.0;
+  for (std::size_t i = 0; i < n; ++i) {
+    if (p.role[i] == Role::kTopWall) {
+      lid_fz += p.fz[i];
+      continue;
+    }
+    if (p.role[i] == Role::kBottomWall) continue;
+    const double m = p.mass[i], r = p.radius[i];
+    p.fz[i] -= m * gravity_;
+    if (drag > 0) {
+      p.fx[i] -= m * drag * p.vx[i], p.fy[i] -= m * drag * p.vy[i], p.fz[i] -= m * drag * p.vz[i];
+    }
+    const double c = pem ? gn * m : gn;
+    if (bottom_plane_ && p.z[i] < r) {
+      p.fz[i] += normal_force_n(r - p.z[i], p.vz[i], kn, c);
+    }
+    if (lid.enabled && p.z[i] + r > plane_top) {
+      const double f = normal_force_n(p.z[i] + r - plane_top, -(p.vz[i] - lid.vz_mps), kn, c);
+      p.fz[i] -= f;
+      lid_fz += f;
+    }
+  }
+  lid.fz_n = lid_fz;
+}
+
+void System::step(PlaneForces* planes) {
+  auto& p = st_.p;
+  auto& lid = st_.lid;
+  const std::size_t n = p.size();
+  const double h = 0.5 * dt_s_;
+  auto lid_acc = [&] {
+    double a = (lid.fz_n - lid.load_n) / lid.mass_kg - gravity_;
+    if (lid.drag_tau_s > 0) a -= lid.vz_mps / lid.drag_tau_s;
+    return a;
+  };
+  for (std::size_t i = 0; i < n; ++i) {
+    const double im = p.inv_mass[i];
+    if (im == 0) continue;
+    p.vx[i] += h * p.fx[i] * im, p.vy[i] += h * p.fy[i] * im, p.vz[i] += h * p.fz[i] * im;
+    const double ii = p.inv_inertia[i];
+    p.wx[i] += h * p.tx[i] * ii, p.wy[i] += h * p.ty[i] * ii, p.wz[i] += h * p.tz[i] * ii;
+    p.x[i] += dt_s_ * p.vx[i], p.y[i] += dt_s_ * p.vy[i], p.z[i] += dt_s_ * p.vz[i];
+  }
+  if (lid.enabled) {
+    lid.vz_mps += h * lid_acc();
+    lid.ref_z_m += dt_s_ * lid.vz_mps;
+    for (std::size_t i = 0; i < n; ++i) {
+      if (p.role[i] != Role::kTopWall) continue;
+      p.vx[i] = lid.vx_mps, p.vy[i] = 0, p.vz[i] = lid.vz_mps;
+      p.x[i] += dt_s_ * lid.vx_mps, p.z[i] += dt_s_ * lid.vz_mps;
+    }
+  }
+  if (needs_rebuild()) rebuild();
+  if (planes) {
+    std::fill(planes->fx_n.begin(), planes->fx_n.end(), 0.0);
+    std::fill(planes->fz_n.begin(), planes->fz_n.end(), 0.0);
+  }
+  if (law_.has_tangential()) compute_forces<true>(planes);
+  else compute_forces<false>(planes);
+  for (std::size_t i = 0; i < n; ++i) {
+    const double im = p.inv_mass[i];
+    if (im == 0) continue;
+    p.vx[i] += h * p.fx[i] * im, p.vy[i] += h * p.fy[i] * im, p.vz[i] += h * p.fz[i] * im;
+    const double ii = p.inv_inertia[i];
+    p.wx[i] += h * p.tx[i] * ii, p.wy[i] += h * p.ty[i] * ii, p.wz[i] += h * p.tz[i] * ii;
+  }
+  if (lid.enabled) {
+    lid.vz_mps += h * lid_acc();
+    for (std::size_t i = 0; i < n; ++i) {
+      if (p.role[i] == Role::kTopWall) p.vz[i] = lid.vz_mps;
+    }
+  }
+  ++st_.step;
+}
+
+double System::kinetic_energy() const {
+  const auto& p = st_.p;
+  double e = 0;
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    if (p.inv_mass[i] == 0) continue;
+    const double inertia = 1.0 / p.inv_inertia[i];
+    e += 0.5 * p.mass[i] * (p.vx[i] * p.vx[i] + p.vy[i] * p.vy[i] + p.vz[i] * p.vz[i]) +
+         0.5 * inertia * (p.wx[i] * p.wx[i] + p.wy[i] * p.wy[i] + p.wz[i] * p.wz[i]);
+  }
+  return e;
+}
+
+double System::spring_energy() const {
+  const auto& p = st_.p;
+  const auto& nl = st_.list;
+  double e = 0;
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    for (auto k = nl.start[i]; k < nl.start[i + 1]; ++k) {
+      const std::size_t j = std::size_t(nl.partner[k]);
+      const double dx = min_image(p.x[i] - p.x[j], length_m_);
+      const double dy = min_image(p.y[i] - p.y[j], width_m_);
+      const double dz = p.z[i] - p.z[j];
+      const double ov = p.radius[i] + p.radius[j] - std::sqrt(dx * dx + dy * dy + dz * dz);
+      if (ov > 0) e += 0.5 * law_.kn_npm * ov * ov;
+      if (!nl.hx.empty()) {
+        e += 0.5 * law_.kt_npm * (nl.hx[k] * nl.hx[k] + nl.hy[k] * nl.hy[k] + nl.hz[k] * nl.hz[k]);
+      }
+    }
+  }
+  return e;
+}
+
+}  // namespace segscale::dem

@@ -1,0 +1,241 @@
+// The DEM integrator against closed forms: two-sphere collisions (restitution and duration,
+// both damping conventions), energy conservation without dissipation, an oblique impact in
+// the sliding and the sticking regime, periodic images. Each test starts from a few particles
+// in a large box, as HOOMD's pair tests do.
+#include "engine/dem/system.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <numbers>
+#include <random>
+
+#include "engine/dem/contact/linear_oscillator.h"
+#include "engine/dem/geometry.h"
+
+namespace segscale::dem {
+namespace {
+
+constexpr double kRho = 2500;
+constexpr double kBox = 0.05;  // large periodic box: no image ever interacts
+
+ContactLaw law(double gamma, bool pem, double mu = 0) {
+  ContactLaw l;
+  l.kn_npm = 8.1e5;
+  l.kt_npm = 8.1e5;
+  l.gamma_n = l.gamma_t = gamma;
+  l.per_effective_mass = pem;
+  l.friction = mu;
+  return l;
+}
+
+struct Collision {
+  double restitution, duration_s;
+};
+
+// Two equal spheres approaching head on along x at relative speed v; the contact lasts from the
+// first step with overlap to the first step without, interpolated linearly within the step.
+Collision collide(const ContactLaw& l, double d, double v, double dt) {
+  Particles p;
+  const double r = d / 2;
+  p.add(0.02, 0.025, 0.025, r, kRho, Role::kBulk, 0);
+  p.add(0.02 + d + 2 * v * dt, 0.025, 0.025, r, kRho, Role::kBulk, 0);
+  p.vx[0] = v / 2, p.vx[1] = -v / 2;
+  System s(p, kBox, kBox, l, dt, 0, false);
+  s.initialise();
+  auto gap = [&] { return s.particles().x[1] - s.particles().x[0] - d; };
+  double t_in = -1, t_out = -1, g_prev = gap(), t = 0;
+  for (int k = 0; k < 1000000 && t_out < 0; ++k) {
+    s.step();
+    t += dt;
+    const double g = gap();
+    if (t_in < 0 && g < 0) t_in = t - dt * g / (g - g_prev);
+    if (t_in >= 0 && g >= 0) t_out = t - dt * g / (g - g_prev);
+    g_prev = g;
+  }
+  const auto& q = s.particles();
+  return {(q.vx[1] - q.vx[0]) / v, t_out - t_in};
+}
+
+TEST(TwoSphereCollision, MatchesAnalyticForBothDampingConventions) {
+  const double d = 1.5e-3;
+  const double m = kRho * std::numbers::pi / 6 * d * d * d, m_eff = m / 2;
+  struct Case {
+    double gamma;
+    bool pem;
+  };
+  // per_effective_mass 12 1/s (nearly elastic), and absolute damping giving zeta 0.05 and 0.6.
+  const double c05 = 0.05 * 2 * std::sqrt(8.1e5 * m_eff), c60 = 0.6 * 2 * std::sqrt(8.1e5 * m_eff);
+  for (const Case c : {Case{12, true}, Case{c05, false}, Case{c60, false}, Case{0, false}}) {
+    const Oscillator o{m_eff, 8.1e5, c.pem ? c.gamma * m_eff : c.gamma};
+    const auto exact = clamped_collision(o);
+    const double dt = collision_time_s(o) / 400;
+    const auto sim = collide(law(c.gamma, c.pem), d, 0.5, dt);
+    // Velocity Verlet is second order, but the force switches on and off inside a step; with
+    // 400 steps per collision both errors are below 1e-3 (relative) and 2 steps (duration).
+    EXPECT_NEAR(sim.restitution, exact.restitution, 1e-3) << "gamma " << c.gamma;
+    EXPECT_NEAR(sim.duration_s, exact.overlap_duration_s, 2 * dt) << "gamma " << c.gamma;
+  }
+}
+
+TEST(TwoSphereCollision, AcrossThePeriodicBoundaryIsTheSame) {
+  const double d = 1.5e-3, dt = 2e-8;
+  Particles p;
+  p.add(kBox - 0.0004, 0.025, 0.025, d / 2, kRho, Role::kBulk, 0);
+  p.add(kBox - 0.0004 + d + 1e-6, 0.025, 0.025, d / 2, kRho, Role::kBulk, 0);  // wraps
+  p.vx[0] = 0.25, p.vx[1] = -0.25;
+  System s(p, kBox, kBox, law(0, false), dt, 0, false);
+  s.initialise();
+  for (int k = 0; k < 2000; ++k) s.step();
+  // Elastic: the spheres swap velocities (equal masses), whichever image they met through.
+  EXPECT_NEAR(s.particles().vx[0], -0.25, 1e-3);
+  EXPECT_NEAR(s.particles().vx[1], 0.25, 1e-3);
+}
+
+TEST(Geometry, MinimumImageAndWrap) {
+  EXPECT_DOUBLE_EQ(min_image(0.9, 1.0), -0.1 + 0.0 * 1);
+  EXPECT_DOUBLE_EQ(min_image(-0.7, 1.0), 0.30000000000000004);
+  EXPECT_DOUBLE_EQ(min_image(0.3, 1.0), 0.3);
+  EXPECT_DOUBLE_EQ(wrap(1.25, 1.0), 0.25);
+  EXPECT_DOUBLE_EQ(wrap(-0.25, 1.0), 0.75);
+  EXPECT_GE(wrap(-1e-18, 1.0), 0.0);
+  EXPECT_LT(wrap(-1e-18, 1.0), 1.0);
+}
+
+TEST(Geometry, SlabVolumesOfASphereSumToItsVolume) {
+  const double r = 0.75e-3, zc = 3.3e-3;
+  double sum = 0;
+  for (int k = 0; k < 12; ++k) sum += sphere_slab_volume(zc, r, k * 0.4e-3, (k + 1) * 0.4e-3);
+  // Exact in real arithmetic; rounding of the cubic primitives leaves ~1e-15 relative.
+  EXPECT_NEAR(sum, 4.0 / 3.0 * std::numbers::pi * r * r * r, 1e-14 * r * r * r);
+  EXPECT_NEAR(sphere_slab_volume(0, r, 0, 1), 2.0 / 3.0 * std::numbers::pi * r * r * r, 1e-20);
+}
+
+// A random gas of 200 touching-prone spheres in a periodic box without damping or friction:
+// kinetic plus spring energy is a conserved quantity of the exact dynamics; the leapfrog keeps
+// it to O((omega dt)^2) without drift.
+double energy_error(double dt_scale) {
+  std::mt19937_64 rng(3);
+  std::uniform_real_distribution<double> u(0, 1);
+  const double L = 0.012, d = 1.5e-3;
+  Particles p;
+  for (int i = 0; i < 200; ++i) {
+    p.add(u(rng) * L, u(rng) * L, 0.002 + u(rng) * 0.008, d / 2 * (0.8 + 0.4 * u(rng)), kRho,
+          Role::kBulk, 0);
+  }
+  for (std::size_t i = 0; i < p.size(); ++i) p.vx[i] = u(rng) - 0.5, p.vy[i] = u(rng) - 0.5, p.vz[i] = u(rng) - 0.5;
+  // Start from non-overlapping positions by shrinking until no pair overlaps is unnecessary:
+  // overlaps at t = 0 only add spring energy, which is part of the conserved total.
+  const double m_eff = kRho * std::numbers::pi / 6 * std::pow(0.8 * d, 3) / 2;
+  const double dt = dt_scale * collision_time_s({m_eff, 8.1e5, 0}) / 50;
+  Particles q = p;
+  for (std::size_t i = 0; i < q.size(); ++i) q.z[i] = 0.002 + (q.z[i] - 0.002);
+  System s(q, L, L, law(0, false), dt, 0, false);
+  s.initialise();
+  const double e0 = s.kinetic_energy() + s.spring_energy();
+  double worst = 0;
+  const int steps = int(4000 / dt_scale);
+  for (int k = 0; k < steps; ++k) {
+    s.step();
+    // The box is open in z (no planes, no gravity): grains leaving in z simply fly away.
+    worst = std::max(worst, std::abs(s.kinetic_energy() + s.spring_energy() - e0) / e0);
+  }
+  return worst;
+}
+
+TEST(EnergyConservation, LeapfrogErrorIsSecondOrderAndBounded) {
+  const double e1 = energy_error(1.0), e2 = energy_error(0.5);
+  EXPECT_LT(e1, 5e-3);  // 50 steps per collision of the lightest pair
+  // Halving dt should divide the error by about 4; 2.5 allows for the contact on/off events.
+  EXPECT_GT(e1 / e2, 2.5) << e1 << " " << e2;
+}
+
+// A sphere hits a frozen wall particle (infinite mass) head on at normal speed vn, spinning so
+// that its contact point slides at vt (v_x - r w_y = vt with v_x = 0: the centre does not
+// travel sideways, so the contact normal stays vertical); springs undamped.
+struct Oblique {
+  double dvx, wy, normal_rebound;
+};
+Oblique oblique(double mu, double vt, double vn, double dt) {
+  const double d = 1.5e-3, r = d / 2;
+  Particles p;
+  p.add(0.025, 0.025, 0.010, r, kRho, Role::kBottomWall, 0);
+  p.add(0.025, 0.025, 0.010 + d + vn * dt, r, kRho, Role::kBulk, 0);
+  p.vz[1] = -vn;
+  p.wy[1] = -vt / r;
+  System s(p, kBox, kBox, law(0, false, mu), dt, 0, false);
+  s.initialise();
+  for (int k = 0; k < 200000; ++k) {
+    s.step();
+    if (s.particles().z[1] - s.particles().z[0] > d + 10 * vn * dt && s.particles().vz[1] > 0) break;
+  }
+  return {s.particles().vx[1], s.particles().wy[1], s.particles().vz[1] / vn};
+}
+
+TEST(ObliqueImpact, SlidingThroughoutTakesMuTimesTheNormalImpulse) {
+  const double vn = 0.2, vt = 1.0, mu = 0.1;  // vt > 7/2 mu (1+e) vn: slides the whole time
+  const double m = kRho * std::numbers::pi / 6 * std::pow(1.5e-3, 3);
+  const double dt = collision_time_s({m, 8.1e5, 0}) / 500;
+  const auto o = oblique(mu, vt, vn, dt);
+  const double r = 0.75e-3, inertia = 0.4 * m * r * r;
+  // 500 steps per collision: the leapfrog's on/off error is below 1e-3 of each impulse.
+  EXPECT_NEAR(o.normal_rebound, 1.0, 1e-3);
+  // Tangential impulse J = -mu (1 + e) m vn against the sliding direction; at the contact
+  // point below the centre it turns the spin by -r J / I.
+  EXPECT_NEAR(o.dvx, -mu * 2 * vn, 1e-3 * mu * 2 * vn);
+  const double w0 = -vt / r;
+  EXPECT_NEAR(o.wy - w0, -m * o.dvx * r / inertia, 1e-3 * std::abs(m * o.dvx * r / inertia));
+}
+
+TEST(ObliqueImpact, StickingFollowsTheTangentialOscillator) {
+  // With friction that never saturates, the contact point's tangential speed oscillates with
+  // omega_t = sqrt(kt / (2/7 m)) during the normal contact time pi/omega_n, so it leaves with
+  // vt cos(pi omega_t / omega_n) = vt cos(pi sqrt(7/2)) for kt = kn.
+  const double vn = 0.2, vt = 0.05;
+  const double m = kRho * std::numbers::pi / 6 * std::pow(1.5e-3, 3);
+  const double dt = collision_time_s({m, 8.1e5, 0}) / 1000;
+  const auto o = oblique(1e6, vt, vn, dt);
+  const double r = 0.75e-3;
+  const double vc_out = o.dvx - r * o.wy;  // contact point below the sphere: v_x - r w_y
+  // The closed form assumes a fixed contact normal; the centre drifts sideways by ~0.1 um
+  // during the contact, tilting the normal by ~1e-4 rad under a normal impulse four times the
+  // tangential one, which moves the result by ~2e-3. The leapfrog's own error is ~1e-5.
+  EXPECT_NEAR(vc_out / vt, std::cos(std::numbers::pi * std::sqrt(3.5)), 3e-3);
+  // Angular momentum about the contact point, I w_y + m r v_x, is conserved up to that tilt.
+  const double inertia = 0.4 * m * r * r;
+  EXPECT_NEAR(m * r * o.dvx + inertia * o.wy, inertia * (-vt / r), 2e-3 * inertia * vt / r);
+}
+
+TEST(History, NoTangentialHistoryWithoutFriction) {
+  Particles p;
+  p.add(0.01, 0.01, 0.01, 7.5e-4, kRho, Role::kBulk, 0);
+  p.add(0.0114, 0.01, 0.01, 7.5e-4, kRho, Role::kBulk, 0);
+  System s(p, kBox, kBox, law(12, true, 0.0), 1e-7, 0, false);
+  s.initialise();
+  EXPECT_EQ(s.neighbors().partner.size(), 1u);
+  EXPECT_TRUE(s.neighbors().hx.empty());
+  System f(p, kBox, kBox, law(12, true, 0.5), 1e-7, 0, false);
+  f.initialise();
+  EXPECT_EQ(f.neighbors().hx.size(), 1u);
+}
+
+TEST(Determinism, SameStateSameThreadsSameBits) {
+  auto run = [](int threads) {
+    std::mt19937_64 rng(9);
+    std::uniform_real_distribution<double> u(0, 1);
+    Particles p;
+    for (int i = 0; i < 300; ++i) p.add(u(rng) * 0.012, u(rng) * 0.012, 0.001 + u(rng) * 0.01, 6e-4, kRho, Role::kBulk, 0);
+    System s(p, 0.012, 0.012, law(12, true, 0.5), 1e-7, 9.81, true);
+    s.set_threads(threads);
+    s.initialise();
+    for (int k = 0; k < 3000; ++k) s.step();
+    return s.particles().z;
+  };
+  // Bit for bit for a given thread count. Another thread count sums forces in another order,
+  // and a granular gas amplifies that rounding chaotically, so it is a different trajectory.
+  EXPECT_EQ(run(1), run(1));
+  EXPECT_EQ(run(2), run(2));
+}
+
+}  // namespace
+}  // namespace segscale::dem
