@@ -31,3 +31,4 @@ segscale_cli_test(check_bad_flag 2 check --no-such-flag)
 segscale_cli_test(presets 0 presets)
 
 segscale_test(system_test engine/dem/system_test.cpp segscale_engine)
+segscale_test(shear_cell_test engine/dem/shear_cell_test.cpp segscale_engine)

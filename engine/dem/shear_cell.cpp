@@ -57,7 +57,8 @@ class Inserter {
     for (int dz = -reach + 1; dz <= reach - 1; ++dz) {
       for (int dy = -reach + 1; dy <= reach - 1; ++dy) {
         for (int dx = -reach + 1; dx <= reach - 1; ++dx) {
-          auto& v = grid_[key(((cx + dx) % nx_ + nx_) % nx_, ((cy + dy) % ny_ + ny_) % ny_, cz + dz)];
+          auto& v =
+              grid_[key(((cx + dx) % nx_ + nx_) % nx_, ((cy + dy) % ny_ + ny_) % ny_, cz + dz)];
           if (std::find(v.begin(), v.end(), int(placed_.size() - 1)) == v.end()) {
             v.push_back(int(placed_.size() - 1));
           }
@@ -67,8 +68,12 @@ class Inserter {
   }
 
  private:
-  static int cell(double x, double box, int n) { return std::min(n - 1, int(wrap(x, box) / box * n)); }
-  long long key(int x, int y, int z) const { return (static_cast<long long>(z) * ny_ + y) * nx_ + x; }
+  static int cell(double x, double box, int n) {
+    return std::min(n - 1, int(wrap(x, box) / box * n));
+  }
+  long long key(int x, int y, int z) const {
+    return (static_cast<long long>(z) * ny_ + y) * nx_ + x;
+  }
   double L_, W_, cs_;
   int nx_, ny_;
   std::vector<std::array<double, 4>> placed_;
@@ -94,8 +99,10 @@ Particles ShearCell::build_particles(const DemScene& s, std::mt19937_64& rng, do
   const double solids = s.fill_fraction * L * W * s.height_m;
   const double k3 = std::numbers::pi / 6 * mean_cube_factor(p);
   if (s.is_mixture()) {
-    const auto ns = std::llround(solids * s.small_fraction / (k3 * std::pow(s.small_diameter_m, 3)));
-    const auto nl = std::llround(solids * (1 - s.small_fraction) / (k3 * std::pow(s.large_diameter_m, 3)));
+    const auto ns =
+        std::llround(solids * s.small_fraction / (k3 * std::pow(s.small_diameter_m, 3)));
+    const auto nl =
+        std::llround(solids * (1 - s.small_fraction) / (k3 * std::pow(s.large_diameter_m, 3)));
     for (long long i = 0; i < ns; ++i) grains.push_back({poly(s.small_diameter_m), Role::kBulk, 0});
     for (long long i = 0; i < nl; ++i) grains.push_back({poly(s.large_diameter_m), Role::kBulk, 1});
   } else {
@@ -120,18 +127,10 @@ Particles ShearCell::build_particles(const DemScene& s, std::mt19937_64& rng, do
   // by a flat plane so that no grain, however small, can pass (MISSION.md section 8).
   const int nx = std::max(1, int(L / dw)), ny = std::max(1, int(W / dw));
   for (int j = 0; j < ny; ++j) {
-    for (int i = 0; i < nx; ++i) out.add((i + 0.5) * L / nx, (j + 0.5) * W / ny, rw, rw, s.density_kgm3, Role::kBottomWall, 0);
+    for (int i = 0; i < nx; ++i)
+      out.add((i + 0.5) * L / nx, (j + 0.5) * W / ny, rw, rw, s.density_kgm3, Role::kBottomWall, 0);
   }
 
-  if (s.intruder != Intruder::kNone) {
-    const double di = s.intruder_diameter_m();
-    // Placed at z* of the insertion region; the bed compacts roughly uniformly as it settles.
-    const double zi = z_lo + di / 2 + s.intruder_start_z_frac * (h_ins - di);
-    const double xi = u01(rng) * L, yi = u01(rng) * W;
-    ins.add(xi, yi, zi, di / 2);
-    out.add(xi, yi, zi, di / 2, s.density_kgm3, Role::kIntruder,
-            s.intruder == Intruder::kSmall ? 0 : 1);
-  }
   // Random order of species gives a well-mixed start.
   std::shuffle(grains.begin(), grains.end(), rng);
   for (const auto& g : grains) {
@@ -148,7 +147,8 @@ Particles ShearCell::build_particles(const DemScene& s, std::mt19937_64& rng, do
     }
   }
   // Sort free grains by height for memory locality in the neighbour loops.
-  std::stable_sort(placed.begin(), placed.end(), [](const Placed& a, const Placed& b) { return a.z < b.z; });
+  std::stable_sort(placed.begin(), placed.end(),
+                   [](const Placed& a, const Placed& b) { return a.z < b.z; });
   double ztop = 0;
   for (const auto& q : placed) {
     out.add(q.x, q.y, q.z, q.r, s.density_kgm3, Role::kBulk, q.species);
@@ -156,31 +156,22 @@ Particles ShearCell::build_particles(const DemScene& s, std::mt19937_64& rng, do
   }
   lid_z = std::max(ztop, z_lo + h_ins) + rw + 0.1 * dw;
   for (int j = 0; j < ny; ++j) {
-    for (int i = 0; i < nx; ++i) out.add((i + 0.5) * L / nx, (j + 0.5) * W / ny, lid_z, rw, s.density_kgm3, Role::kTopWall, 0);
+    for (int i = 0; i < nx; ++i)
+      out.add((i + 0.5) * L / nx, (j + 0.5) * W / ny, lid_z, rw, s.density_kgm3, Role::kTopWall, 0);
   }
   return out;
 }
-
-namespace {
-struct Built {
-  Particles p;
-  double lid_z;
-};
-Built build(const DemScene& s, Particles (*fn)(const DemScene&, std::mt19937_64&, double&)) {
-  std::mt19937_64 rng(s.seed);
-  Built b;
-  b.p = fn(s, rng, b.lid_z);
-  return b;
-}
-}  // namespace
 
 ShearCell::ShearCell(const DemScene& scene, int threads)
     : scene_(with_resolved_dt(scene)),
       sys_(Particles{}, scene.length_m, scene.width_m, law_of(scene), with_resolved_dt(scene).dt_s,
            scene.gravity_mps2, true) {
-  const auto b = build(scene_, &ShearCell::build_particles);
-  sys_ = System(b.p, scene_.length_m, scene_.width_m, law_of(scene_), scene_.dt_s,
+  rng_.seed(scene_.seed);
+  double lid_z = 0;
+  Particles particles = build_particles(scene_, rng_, lid_z);
+  sys_ = System(std::move(particles), scene_.length_m, scene_.width_m, law_of(scene_), scene_.dt_s,
                 scene_.gravity_mps2, true);
+  threads_ = threads;
   sys_.set_threads(threads);
   // Skin: about 40 steps of lid travel between rebuilds, within a tenth to a half of the
   // smallest diameter (short lists for the paper's dt, few rebuilds for a large quick dt).
@@ -194,7 +185,7 @@ ShearCell::ShearCell(const DemScene& scene, int threads)
   }
   lid.load_n = scene_.p0_pa * scene_.length_m * scene_.width_m;
   lid.plane_offset_m = scene_.bulk_diameter_m() / 2;
-  lid.ref_z_m = b.lid_z;
+  lid.ref_z_m = lid_z;
   // Preparation only: the lid, about 1000 times lighter than its load, would otherwise slam
   // into the loose bed; its drag caps its fall at 1.5 m/s.
   lid.drag_tau_s = 1.5 / (lid.load_n / lid.mass_kg + scene_.gravity_mps2);
@@ -221,7 +212,8 @@ int ShearCell::intruder_index() const {
 Status ShearCell::guard(const char* phase) const {
   const auto& p = sys_.particles();
   const auto& lid = sys_.lid();
-  const double vmax = kMaxSpeedFactor * (scene_.u0_mps + std::sqrt(scene_.gravity_mps2 * scene_.height_m)) + 1.0;
+  const double vmax =
+      kMaxSpeedFactor * (scene_.u0_mps + std::sqrt(scene_.gravity_mps2 * scene_.height_m)) + 1.0;
   const double ztop = lid.ref_z_m + lid.plane_offset_m;
   const double t = (state_phase_ == 0 ? phase_step_ : phase_step_) * scene_.dt_s;
   auto fail = [&](const std::string& why) {
@@ -231,7 +223,9 @@ Status ShearCell::guard(const char* phase) const {
                                      "; the scene passed the stability check, so a smaller dt_s "
                                      "or gentler parameters are needed");
   };
-  if (!std::isfinite(lid.ref_z_m) || !std::isfinite(lid.vz_mps)) return fail("the lid's position is not finite");
+  if (sys_.diverged()) return fail("particle positions diverged (non-finite or flung far away)");
+  if (!std::isfinite(lid.ref_z_m) || !std::isfinite(lid.vz_mps))
+    return fail("the lid's position is not finite");
   if (sys_.last_force_stats().max_overlap_frac > kMaxOverlapFraction) {
     char b[128];
     std::snprintf(b, sizeof b, "an overlap reached %.3g of the smaller diameter (limit %.2g)",
@@ -241,42 +235,50 @@ Status ShearCell::guard(const char* phase) const {
   for (std::size_t i = 0; i < p.size(); ++i) {
     if (is_wall(p.role[i])) continue;
     const double v2 = p.vx[i] * p.vx[i] + p.vy[i] * p.vy[i] + p.vz[i] * p.vz[i];
-    if (!std::isfinite(v2) || !std::isfinite(p.z[i]) || !std::isfinite(p.x[i]) || !std::isfinite(p.y[i])) {
+    if (!std::isfinite(v2) || !std::isfinite(p.z[i]) || !std::isfinite(p.x[i]) ||
+        !std::isfinite(p.y[i])) {
       return fail("particle " + std::to_string(i) + " has a non-finite position or velocity");
     }
     if (v2 > vmax * vmax) {
       char b[160];
-      std::snprintf(b, sizeof b, "particle %zu moves at %.3g m/s, beyond the runaway limit %.3g m/s", i, std::sqrt(v2), vmax);
+      std::snprintf(b, sizeof b,
+                    "particle %zu moves at %.3g m/s, beyond the runaway limit %.3g m/s", i,
+                    std::sqrt(v2), vmax);
       return fail(b);
     }
     if (p.z[i] < -p.radius[i] || p.z[i] > ztop + p.radius[i]) {
       char b[160];
-      std::snprintf(b, sizeof b, "particle %zu left the cell (z = %.4g m, walls at 0 and %.4g m)", i, p.z[i], ztop);
+      std::snprintf(b, sizeof b, "particle %zu left the cell (z = %.4g m, walls at 0 and %.4g m)",
+                    i, p.z[i], ztop);
       return fail(b);
     }
   }
   return Status::ok();
 }
 
-Status ShearCell::prepare(const CancelToken* cancel, const ProgressSink& progress) {
-  if (state_phase_ != 0) return Status::ok();
+Status ShearCell::settle(long long min_steps, long long max_steps, const CancelToken* cancel,
+                         const ProgressSink& progress) {
   const long long total = settle_steps_ + shear_steps_;
-  // Settle for settle_s, then keep settling (up to 4x longer) while grains still move faster
+  // Settle for min_steps, then keep settling (up to max_steps) while grains still move faster
   // than 2 % of sqrt(g d): the nearly elastic contacts would otherwise keep the bed ringing.
   const double v_rest = 0.02 * std::sqrt(scene_.gravity_mps2 * scene_.bulk_diameter_m());
-  const long long max_steps = 4 * settle_steps_;
-  double mean_speed = 0;
-  while (phase_step_ < max_steps) {
+  long long k = 0;
+  while (k < max_steps) {
     sys_.step();
+    ++k;
     ++phase_step_;
     if (phase_step_ % 100 == 0) {
       if (auto st = guard("settling"); !st.is_ok()) return st;
     }
     if (phase_step_ % 2000 == 0) {
       if (cancel && cancel->load()) return Status(Code::kCancelled, "cancelled during settling");
-      if (progress) progress({"settle", double(phase_step_) / double(total), double(phase_step_) / double(settle_steps_), phase_step_});
+      if (progress) {
+        progress({"settle", std::min(1.0, double(phase_step_) / double(total)),
+                  std::min(1.0, double(phase_step_) / double(std::max(1LL, settle_steps_))),
+                  phase_step_});
+      }
     }
-    if (phase_step_ >= settle_steps_ && phase_step_ % 1000 == 0) {
+    if (k >= min_steps && k % 1000 == 0) {
       const auto& p = sys_.particles();
       double s2 = 0;
       int n = 0;
@@ -285,25 +287,84 @@ Status ShearCell::prepare(const CancelToken* cancel, const ProgressSink& progres
         s2 += p.vx[i] * p.vx[i] + p.vy[i] * p.vy[i] + p.vz[i] * p.vz[i];
         ++n;
       }
-      mean_speed = std::sqrt(s2 / std::max(1, n));
-      if (mean_speed < v_rest) break;
+      out_.settle_mean_speed_mps = std::sqrt(s2 / std::max(1, n));
+      if (out_.settle_mean_speed_mps < v_rest) break;
     }
   }
+  return Status::ok();
+}
+
+void ShearCell::insert_intruder() {
+  // The intruder joins the settled bed: at the preset's z* (of the bed height), it takes the
+  // place of the nearest bulk grain and of any other grain it would overlap. Inserting it
+  // before settling would let a small intruder percolate through the loose packing.
+  const auto& p = sys_.particles();
+  const double L = scene_.length_m, W = scene_.width_m;
+  const double ri = scene_.intruder_diameter_m() / 2;
+  std::uniform_real_distribution<double> u01(0.0, 1.0);
+  const double tx = u01(rng_) * L, ty = u01(rng_) * W;
+  const double tz = scene_.intruder_start_z_frac * sys_.lid().ref_z_m;
+  std::size_t best = 0;
+  double best_d2 = INFINITY;
+  auto dist2 = [&](std::size_t i, double x, double y, double z) {
+    const double dx = min_image(p.x[i] - x, L), dy = min_image(p.y[i] - y, W), dz = p.z[i] - z;
+    return dx * dx + dy * dy + dz * dz;
+  };
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    if (p.role[i] != Role::kBulk) continue;
+    const double d2 = dist2(i, tx, ty, tz);
+    if (d2 < best_d2) best_d2 = d2, best = i;
+  }
+  const double cx = p.x[best], cy = p.y[best], cz = p.z[best];
+  Particles kept;
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    if (p.role[i] == Role::kBulk) {
+      const double reach = ri + p.radius[i];
+      if (i == best || dist2(i, cx, cy, cz) < reach * reach) continue;
+    }
+    kept.add(p.x[i], p.y[i], p.z[i], p.radius[i], scene_.density_kgm3, p.role[i], p.species[i]);
+    kept.vx.back() = p.vx[i], kept.vy.back() = p.vy[i], kept.vz.back() = p.vz[i];
+  }
+  kept.add(cx, cy, cz, ri, scene_.density_kgm3, Role::kIntruder,
+           scene_.intruder == Intruder::kSmall ? 0 : 1);
+  const Lid lid = sys_.lid();
+  const double skin = sys_.snapshot().skin_m;
+  sys_ = System(std::move(kept), L, W, law_of(scene_), scene_.dt_s, scene_.gravity_mps2, true);
+  sys_.set_threads(threads_);
+  sys_.set_skin(skin);
+  sys_.set_lid(lid);
+  sys_.set_drag(scene_.settle_s > 0 ? scene_.settle_s / 10 : 0);
+  sys_.initialise();
+}
+
+Status ShearCell::prepare(const CancelToken* cancel, const ProgressSink& progress) {
+  if (state_phase_ != 0) return Status::ok();
+  if (cancel && cancel->load()) return Status(Code::kCancelled, "cancelled before settling");
+  const bool intruder = scene_.intruder != Intruder::kNone;
+  // Without an intruder all of settle_s goes to the bed; with one, 80 % before and 20 % after
+  // it is inserted. Either may run up to 4x longer until the bed is at rest.
+  const long long first = intruder ? (settle_steps_ * 4) / 5 : settle_steps_;
+  if (auto st = settle(first, 4 * first, cancel, progress); !st.is_ok()) return st;
+  if (intruder) {
+    insert_intruder();
+    const long long second = settle_steps_ - first;
+    if (auto st = settle(second, 4 * second, cancel, progress); !st.is_ok()) return st;
+  }
   out_.settle_s = phase_step_ * scene_.dt_s;
-  out_.settle_mean_speed_mps = mean_speed;
   // Start of shear: drag off, lid at u0. Bins cover the column up to the lid.
   sys_.set_drag(0);
   sys_.lid().drag_tau_s = 0;
   sys_.lid().vx_mps = scene_.u0_mps;
   sys_.lid().vz_mps = 0;
-  out_.bins = int(std::ceil((sys_.lid().ref_z_m + scene_.bulk_diameter_m() / 2) / out_.bin_width_m));
+  out_.bins =
+      int(std::ceil((sys_.lid().ref_z_m + scene_.bulk_diameter_m() / 2) / out_.bin_width_m));
   planes_.z0_m = 0.5 * out_.bin_width_m;
   planes_.dz_m = out_.bin_width_m;
   planes_.fx_n.assign(out_.bins, 0);
   planes_.fz_n.assign(out_.bins, 0);
   state_phase_ = 1;
   phase_step_ = 0;
-  if (scene_.intruder != Intruder::kNone) record_trajectory();
+  if (intruder) record_trajectory();
   return Status::ok();
 }
 
@@ -345,7 +406,8 @@ void ShearCell::record_sample() {
   out_.samples.push_back(std::move(s));
 }
 
-Status ShearCell::shear(const CancelToken* cancel, const ProgressSink& progress, long long max_steps) {
+Status ShearCell::shear(const CancelToken* cancel, const ProgressSink& progress,
+                        long long max_steps) {
   if (state_phase_ == 0) return Status(Code::kInternal, "shear() before prepare()");
   if (state_phase_ == 2) return Status::ok();
   const long long total = settle_steps_ + shear_steps_;
@@ -364,7 +426,9 @@ Status ShearCell::shear(const CancelToken* cancel, const ProgressSink& progress,
     }
     if (phase_step_ % 2000 == 0) {
       if (cancel && cancel->load()) return Status(Code::kCancelled, "cancelled during shear");
-      if (progress) progress({"shear", double(settle_steps_ + phase_step_) / double(total), double(phase_step_) / double(shear_steps_), phase_step_});
+      if (progress)
+        progress({"shear", double(settle_steps_ + phase_step_) / double(total),
+                  double(phase_step_) / double(shear_steps_), phase_step_});
     }
   }
   out_.rebuilds = sys_.rebuilds();

@@ -19,12 +19,12 @@ namespace segscale::dem {
 // Per-bin sums at one sampling time. Bin k covers [k w, (k+1) w); plane k sits at the bin
 // centre (k + 1/2) w. Fields a scene does not need stay empty.
 struct DemSample {
-  double t_s = 0;       // time since the start of shear
-  double lid_z_m = 0;   // height of the lid particles' centres
-  std::vector<double> count;       // free bulk particles with their centre in the bin
-  std::vector<double> sum_vx;      // of those particles, m/s
-  std::vector<double> volume_m3;   // solids volume in the bin (spherical caps), all free grains
-  std::vector<double> volume_small_m3;  // mixtures only: small-species volume in the bin
+  double t_s = 0;                 // time since the start of shear
+  double lid_z_m = 0;             // height of the lid particles' centres
+  std::vector<double> count;      // free bulk particles with their centre in the bin
+  std::vector<double> sum_vx;     // of those particles, m/s
+  std::vector<double> volume_m3;  // solids volume in the bin (spherical caps), all free grains
+  std::vector<double> volume_small_m3;         // mixtures only: small-species volume in the bin
   std::vector<double> plane_fx_n, plane_fz_n;  // contact force on the grains above plane k
 };
 
@@ -45,8 +45,8 @@ struct DemOutputs {
 
 // Guard thresholds (why: far outside anything a stable dense flow produces, yet reached within
 // a few steps by any real blow-up).
-inline constexpr double kMaxOverlapFraction = 0.1;   // of the smaller diameter
-inline constexpr double kMaxSpeedFactor = 20;        // times (u0 + sqrt(g h)) + 1 m/s
+inline constexpr double kMaxOverlapFraction = 0.1;  // of the smaller diameter
+inline constexpr double kMaxSpeedFactor = 20;       // times (u0 + sqrt(g h)) + 1 m/s
 
 struct ShearCellState {
   SystemState system;
@@ -81,6 +81,9 @@ class ShearCell {
  private:
   static Particles build_particles(const DemScene& s, std::mt19937_64& rng, double& lid_z);
   Status guard(const char* phase) const;
+  Status settle(long long min_steps, long long max_steps, const CancelToken* cancel,
+                const ProgressSink& progress);
+  void insert_intruder();
   void record_sample();
   void record_trajectory();
 
@@ -91,6 +94,8 @@ class ShearCell {
   long long phase_step_ = 0;
   long long settle_steps_ = 0, shear_steps_ = 0, sample_every_ = 1, trajectory_every_ = 1;
   PlaneForces planes_;
+  std::mt19937_64 rng_;
+  int threads_ = 1;
 };
 
 }  // namespace segscale::dem

@@ -38,7 +38,7 @@ System::System(Particles p, double length_m, double width_m, ContactLaw law, dou
   for (double r : st_.p.radius) rmin = std::min(rmin, r);
   // A skin of a tenth of the smallest diameter: rebuilds every few tens of steps in the shear
   // band, while the list stays short (about 1.3x the number of touching pairs).
-  skin_m_ = st_.p.size() ? 0.2 * rmin : 0;
+  st_.skin_m = st_.p.size() ? 0.2 * rmin : 0;
 }
 
 void System::initialise() {
@@ -48,15 +48,17 @@ void System::initialise() {
   std::vector<double> sorted_r = st_.p.radius;
   std::sort(sorted_r.begin(), sorted_r.end());
   const std::size_t n = sorted_r.size();
-  r_cell_m_ = n ? 1.05 * sorted_r[std::min(n - 1, (n * 95) / 100)] : 0;
+  st_.r_cell_m = n ? 1.05 * sorted_r[std::min(n - 1, (n * 95) / 100)] : 0;
   rebuild();
-  if (law_.has_tangential()) compute_forces<true>(nullptr);
-  else compute_forces<false>(nullptr);
+  if (law_.has_tangential())
+    compute_forces<true>(nullptr);
+  else
+    compute_forces<false>(nullptr);
 }
 
 bool System::needs_rebuild() const {
   const auto& p = st_.p;
-  const double lim = 0.25 * skin_m_ * skin_m_;  // half the skin, squared
+  const double lim = 0.25 * st_.skin_m * st_.skin_m;  // half the skin, squared
   const std::size_t n = p.size();
   for (std::size_t i = 0; i < n; ++i) {
     const double dx = min_image(p.x[i] - st_.ref_x[i], length_m_);
@@ -77,18 +79,27 @@ void System::rebuild() {
   st_.ref_x = p.x, st_.ref_y = p.y, st_.ref_z = p.z;
   ++st_.rebuilds;
 
-  const double r_cell = r_cell_m_;
+  const double r_cell = st_.r_cell_m;
   auto is_big = [&](std::size_t i) { return p.radius[i] > r_cell; };
-  const double cs = 2 * r_cell + skin_m_;
+  const double cs = 2 * r_cell + st_.skin_m;
   const int nx = std::max(1, int(length_m_ / cs)), ny = std::max(1, int(width_m_ / cs));
   double zmin = INFINITY, zmax = -INFINITY;
   for (std::size_t i = 0; i < n; ++i) zmin = std::min(zmin, p.z[i]), zmax = std::max(zmax, p.z[i]);
+  // A diverged state (NaN, or grains flung far away) must not size the grid: flag it for the
+  // caller's guard and fall back to one layer of cells.
+  const double extent = (zmax - zmin) / cs;
+  if (!std::isfinite(extent) || extent > 1e5) {
+    diverged_ = true;
+    zmin = 0, zmax = 0;
+  }
   const int nz = std::max(1, int((zmax - zmin) / cs) + 1);
   const double csx = length_m_ / nx, csy = width_m_ / ny;
   auto cell_of = [&](std::size_t i, int& cx, int& cy, int& cz) {
-    cx = std::min(nx - 1, int(p.x[i] / csx));
-    cy = std::min(ny - 1, int(p.y[i] / csy));
-    cz = std::min(nz - 1, int((p.z[i] - zmin) / cs));
+    const double fx = p.x[i] / csx, fy = p.y[i] / csy;
+    cx = fx > 0 ? std::min(nx - 1, int(fx)) : 0;  // also maps NaN to a valid cell
+    cy = fy > 0 ? std::min(ny - 1, int(fy)) : 0;
+    const double fz = (p.z[i] - zmin) / cs;
+    cz = fz > 0 && fz < nz ? int(fz) : (fz >= nz ? nz - 1 : 0);
   };
   const std::size_t ncell = std::size_t(nx) * ny * nz;
   std::vector<std::int32_t> cell_start(ncell + 1, 0), cell_items(n), cell_idx(n);
@@ -126,7 +137,7 @@ void System::rebuild() {
     const double dx = min_image(p.x[i] - p.x[j], length_m_);
     const double dy = min_image(p.y[i] - p.y[j], width_m_);
     const double dz = p.z[i] - p.z[j];
-    const double cut = p.radius[i] + p.radius[j] + skin_m_;
+    const double cut = p.radius[i] + p.radius[j] + st_.skin_m;
     if (dx * dx + dy * dy + dz * dz < cut * cut) nl.partner.push_back(std::int32_t(j));
   };
   for (std::size_t i = 0; i < n; ++i) {
@@ -134,9 +145,9 @@ void System::rebuild() {
     int cx, cy, cz;
     cell_of(i, cx, cy, cz);
     const bool big = is_big(i);
-    const int rx = big ? int(std::ceil((p.radius[i] + r_cell + skin_m_) / csx)) : 1;
-    const int ry = big ? int(std::ceil((p.radius[i] + r_cell + skin_m_) / csy)) : 1;
-    const int rz = big ? int(std::ceil((p.radius[i] + r_cell + skin_m_) / cs)) : 1;
+    const int rx = big ? int(std::ceil((p.radius[i] + r_cell + st_.skin_m) / csx)) : 1;
+    const int ry = big ? int(std::ceil((p.radius[i] + r_cell + st_.skin_m) / csy)) : 1;
+    const int rz = big ? int(std::ceil((p.radius[i] + r_cell + st_.skin_m) / cs)) : 1;
     const bool absx = 2 * rx + 1 >= nx, absy = 2 * ry + 1 >= ny;
     const auto ox = axis_offsets(rx, nx), oy = axis_offsets(ry, ny);
     for (int dz = -rz; dz <= rz; ++dz) {
@@ -264,7 +275,8 @@ void System::compute_forces(PlaneForces* planes) {
           const double zlo = std::min(zi, zj), zhi = std::max(zi, zj);
           const double sgn = zi > zj ? 1.0 : -1.0;  // force on the upper particle
           const long k0 = std::max(0L, long(std::ceil((zlo - planes->z0_m) / planes->dz_m)));
-          const long k1 = std::min(long(np) - 1, long(std::floor((zhi - planes->z0_m) / planes->dz_m)));
+          const long k1 =
+              std::min(long(np) - 1, long(std::floor((zhi - planes->z0_m) / planes->dz_m)));
           for (long k = k0; k <= k1; ++k) {
             const double zk = planes->z0_m + k * planes->dz_m;
             if (zk <= zlo || zk >= zhi) continue;
@@ -356,8 +368,10 @@ void System::step(PlaneForces* planes) {
     std::fill(planes->fx_n.begin(), planes->fx_n.end(), 0.0);
     std::fill(planes->fz_n.begin(), planes->fz_n.end(), 0.0);
   }
-  if (law_.has_tangential()) compute_forces<true>(planes);
-  else compute_forces<false>(planes);
+  if (law_.has_tangential())
+    compute_forces<true>(planes);
+  else
+    compute_forces<false>(planes);
   for (std::size_t i = 0; i < n; ++i) {
     const double im = p.inv_mass[i];
     if (im == 0) continue;

@@ -22,7 +22,9 @@ namespace segscale::dem {
 
 enum class Role : std::uint8_t { kBulk = 0, kIntruder = 1, kBottomWall = 2, kTopWall = 3 };
 
-inline bool is_wall(Role r) { return r == Role::kBottomWall || r == Role::kTopWall; }
+inline bool is_wall(Role r) {
+  return r == Role::kBottomWall || r == Role::kTopWall;
+}
 
 struct Particles {
   std::vector<double> x, y, z, vx, vy, vz, wx, wy, wz;
@@ -46,10 +48,10 @@ struct ContactLaw {
 struct Lid {
   bool enabled = false;
   double mass_kg = 0;
-  double load_n = 0;     // p0 * A, pushing down
-  double vx_mps = 0;     // imposed streamwise speed
-  double vz_mps = 0;     // free, from the force balance
-  double fz_n = 0;       // net contact force on the lid at the current positions
+  double load_n = 0;          // p0 * A, pushing down
+  double vx_mps = 0;          // imposed streamwise speed
+  double vz_mps = 0;          // free, from the force balance
+  double fz_n = 0;            // net contact force on the lid at the current positions
   double plane_offset_m = 0;  // backing plane height above the lid particles' centres
   double drag_tau_s = 0;      // > 0 only during preparation
   double ref_z_m = 0;         // height of the lid particles' centres
@@ -71,6 +73,8 @@ struct SystemState {
   double drag_tau_s = 0;
   long long step = 0;
   long long rebuilds = 0;
+  double skin_m = 0;
+  double r_cell_m = 0;  // radius the cell grid is sized for (fixed at initialise)
 };
 
 struct ForceStats {
@@ -98,7 +102,7 @@ class System {
   void set_threads(int n) { threads_ = n < 1 ? 1 : n; }
   // Verlet skin; the list is rebuilt when a particle has moved half of it. Set before
   // initialise().
-  void set_skin(double skin_m) { skin_m_ = skin_m; }
+  void set_skin(double skin_m) { st_.skin_m = skin_m; }
 
   // Builds the list and evaluates forces at the current positions; call before step().
   void initialise();
@@ -118,6 +122,8 @@ class System {
 
   // Translational + rotational kinetic energy of the free particles, J.
   double kinetic_energy() const;
+  // True once a neighbour rebuild met non-finite or runaway positions.
+  bool diverged() const { return diverged_; }
   // Elastic energy stored in the normal and tangential springs, J (for conservation tests).
   double spring_energy() const;
 
@@ -137,9 +143,8 @@ class System {
   double gravity_;
   bool bottom_plane_;
   int threads_ = 1;
-  double skin_m_ = 0;
-  double r_cell_m_ = 0;  // radius the cell grid is sized for (fixed at initialise)
   ForceStats stats_;
+  bool diverged_ = false;
   // Per-thread scratch for the force reduction (never part of the state: recomputed each step).
   std::vector<std::vector<double>> scratch_;
 };

@@ -1,0 +1,165 @@
+// The shear cell as a whole: static force balance of a settled column, walls that no grain
+// crosses, bit-for-bit snapshot/restore and seeds, guards that stop a blow-up with a reason,
+// and a scene paying only for what it needs.
+#include "engine/dem/shear_cell.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "tests/support/small_cell.h"
+
+namespace segscale::dem {
+namespace {
+
+using segscale::testing::small_cell;
+
+TEST(ShearCell, SettledColumnCarriesWeightPlusLoadAcrossEveryPlane) {
+  auto s = small_cell("L2");
+  s.u0_mps = 0;  // no shear: a column at rest under the lid
+  s.settle_s = 0.3;
+  s.duration_s = 0.05;
+  s.sample_every_s = 0.0005;
+  ShearCell cell(s, 1);
+  ASSERT_TRUE(cell.prepare(nullptr, {}).is_ok());
+  ASSERT_TRUE(cell.shear(nullptr, {}).is_ok());
+  // The nearly elastic bed keeps ringing acoustically; averaging 100 samples over 0.05 s
+  // (many periods of its slowest mode) leaves the static part.
+  const auto& samples = cell.outputs().samples;
+  ASSERT_GE(samples.size(), 90u);
+  std::vector<double> fz(samples[0].plane_fz_n.size(), 0.0);
+  for (const auto& smp : samples) {
+    for (std::size_t k = 0; k < fz.size(); ++k) fz[k] += smp.plane_fz_n[k] / samples.size();
+  }
+  const auto& p = cell.system().particles();
+  const auto& lid = cell.system().lid();
+  const double w = cell.outputs().bin_width_m;
+  int checked = 0;
+  for (int k = 0; k < cell.outputs().bins; ++k) {
+    const double zk = (k + 0.5) * w;
+    if (zk < 2 * w || zk > lid.ref_z_m - 2 * w) continue;  // away from the wall layers
+    double weight_above = 0;
+    for (std::size_t i = 0; i < p.size(); ++i) {
+      if (!is_wall(p.role[i]) && p.z[i] > zk) weight_above += p.mass[i] * s.gravity_mps2;
+    }
+    const double expected = weight_above + lid.load_n + lid.mass_kg * s.gravity_mps2;
+    // Static equilibrium of everything above the plane; what is left of the ringing after
+    // the average is below 1 % of the load.
+    EXPECT_NEAR(fz[k], expected, 0.01 * expected) << "plane " << k;
+    ++checked;
+  }
+  EXPECT_GT(checked, 5);
+}
+
+TEST(ShearCell, SmallestGrainCannotCrossTheBottomWall) {
+  // A 0.6 mm grain (the smallest the S presets can hold) dropped onto the 1.5 mm wall lattice:
+  // it may fall into a gap but the backing plane at z = 0 stops it.
+  Particles p;
+  const double L = 0.006, dw = 1.5e-3;
+  for (int j = 0; j < 4; ++j) {
+    for (int i = 0; i < 4; ++i)
+      p.add((i + 0.5) * L / 4, (j + 0.5) * L / 4, dw / 2, dw / 2, 2500, Role::kBottomWall, 0);
+  }
+  p.add(L / 2, L / 2, 0.004, 0.3e-3, 2500, Role::kBulk, 0);  // above the centre of a gap
+  p.vz.back() = -1.0;
+  ContactLaw law;
+  law.kn_npm = 8.1e5, law.kt_npm = 8.6e5;
+  System s(p, L, L, law, 5e-8, 9.81, true);
+  s.initialise();
+  double zmin = 1;
+  for (int k = 0; k < 200000; ++k) {
+    s.step();
+    zmin = std::min(zmin, s.particles().z.back());
+  }
+  EXPECT_GT(zmin, 0.3e-3 * 0.9);  // never deeper than its radius minus a tiny overlap
+}
+
+std::vector<double> positions(const ShearCell& c) {
+  const auto& p = c.system().particles();
+  std::vector<double> v(p.x);
+  v.insert(v.end(), p.y.begin(), p.y.end());
+  v.insert(v.end(), p.z.begin(), p.z.end());
+  v.insert(v.end(), p.wx.begin(), p.wx.end());
+  return v;
+}
+
+TEST(ShearCell, SnapshotThenRestoreGivesTheSameTrajectoryBitForBit) {
+  const auto s = small_cell("L2");
+  ShearCell a(s, 1);
+  ASSERT_TRUE(a.prepare(nullptr, {}).is_ok());
+  ASSERT_TRUE(a.shear(nullptr, {}, 500).is_ok());
+  const auto snap = a.snapshot();
+  ASSERT_TRUE(a.shear(nullptr, {}).is_ok());
+  ShearCell b(s, 1);
+  b.restore(snap);
+  ASSERT_TRUE(b.shear(nullptr, {}).is_ok());
+  EXPECT_TRUE(a.finished() && b.finished());
+  EXPECT_EQ(positions(a), positions(b));
+  ASSERT_EQ(a.outputs().intruder.size(), b.outputs().intruder.size());
+  EXPECT_EQ(a.outputs().intruder.back().z_m, b.outputs().intruder.back().z_m);
+  EXPECT_EQ(a.outputs().samples.back().plane_fz_n, b.outputs().samples.back().plane_fz_n);
+}
+
+TEST(ShearCell, SameSeedSameRunAndAnotherSeedAnotherPacking) {
+  auto run = [](std::uint64_t seed, int threads) {
+    auto s = small_cell("M2");
+    s.seed = seed;
+    ShearCell c(s, threads);
+    EXPECT_TRUE(c.prepare(nullptr, {}).is_ok());
+    EXPECT_TRUE(c.shear(nullptr, {}).is_ok());
+    return positions(c);
+  };
+  EXPECT_EQ(run(4, 1), run(4, 1));
+  EXPECT_EQ(run(4, 2), run(4, 2));
+  EXPECT_NE(run(4, 1), run(5, 1));
+}
+
+TEST(ShearCell, ScenePaysOnlyForWhatItNeeds) {
+  auto mix = small_cell("M2");
+  mix.friction = 0;
+  ShearCell m(mix, 1);
+  EXPECT_TRUE(m.system().neighbors().hx.empty());  // no tangential history
+  ASSERT_TRUE(m.prepare(nullptr, {}).is_ok());
+  ASSERT_TRUE(m.shear(nullptr, {}).is_ok());
+  EXPECT_TRUE(m.outputs().intruder.empty());  // no intruder tracking in a mixture
+  EXPECT_FALSE(m.outputs().samples.back().volume_small_m3.empty());
+
+  ShearCell l(small_cell("L2"), 1);
+  ASSERT_TRUE(l.prepare(nullptr, {}).is_ok());
+  ASSERT_TRUE(l.shear(nullptr, {}).is_ok());
+  EXPECT_FALSE(l.outputs().intruder.empty());
+  EXPECT_TRUE(l.outputs().samples.back().volume_small_m3.empty());  // no concentration fields
+}
+
+TEST(ShearCell, IntruderStartsNearItsPresetHeight) {
+  for (const char* name : {"S3", "L2"}) {
+    auto s = small_cell(name);
+    ShearCell c(s, 1);
+    ASSERT_TRUE(c.prepare(nullptr, {}).is_ok());
+    const double z = c.outputs().intruder.front().z_m;
+    const double top = c.system().lid().ref_z_m;
+    // "near": within 15 % of the column of the preset's z* (the settled bed is ~h tall).
+    EXPECT_NEAR(z / top, s.intruder_start_z_frac, 0.15) << name;
+  }
+}
+
+TEST(ShearCell, BlowUpStopsWithAReason) {
+  auto s = small_cell("L2");
+  s.dt_auto = false;
+  s.dt_s = 2e-4;  // ten times past the explicit limit: the engine is not asked via check
+  ShearCell c(s, 1);
+  Status st = c.prepare(nullptr, {});
+  ASSERT_FALSE(st.is_ok());
+  EXPECT_EQ(st.code(), Code::kFailed);
+  EXPECT_NE(st.message().find("numerical blow-up"), std::string::npos) << st.message();
+}
+
+TEST(ShearCell, CancelStopsPromptly) {
+  CancelToken cancel{true};
+  ShearCell c(small_cell("L2"), 1);
+  const Status st = c.prepare(&cancel, {});
+  EXPECT_EQ(st.code(), Code::kCancelled);
+}
+
+}  // namespace
+}  // namespace segscale::dem
