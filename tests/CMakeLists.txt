@@ -32,3 +32,9 @@ segscale_cli_test(presets 0 presets)
 
 segscale_test(system_test engine/dem/system_test.cpp segscale_engine)
 segscale_test(shear_cell_test engine/dem/shear_cell_test.cpp segscale_engine)
+
+# Benchmarks: built with the project, run by hand or by tests/bench/*.sh, never by ctest.
+add_executable(dem_bench bench/dem_bench.cpp)
+target_link_libraries(dem_bench PRIVATE segscale_engine)
+target_include_directories(dem_bench PRIVATE ${PROJECT_SOURCE_DIR})
+set_target_properties(dem_bench PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})

@@ -10,6 +10,24 @@
 #include "engine/dem/geometry.h"
 
 namespace segscale::dem {
+namespace {
+
+// Runs f(thread, begin, end) on `threads` threads over [0, n) split into equal contiguous
+// ranges. The split depends only on n and the thread count, which is what makes every
+// per-thread buffer and every ordered reduction in this file deterministic.
+// The ranges are virtual threads: OpenMP may run them on fewer real threads (or one) without
+// changing any result.
+template <class F>
+void parallel_ranges(int threads, std::size_t n, F&& f) {
+  if (threads <= 1) {
+    f(0, std::size_t(0), n);
+    return;
+  }
+#pragma omp parallel for schedule(static, 1) num_threads(threads)
+  for (int t = 0; t < threads; ++t) f(t, n * t / threads, n * (t + 1) / threads);
+}
+
+}  // namespace
 
 void Particles::add(double px, double py, double pz, double r, double density, Role ro,
                     std::uint8_t sp) {
@@ -59,12 +77,20 @@ void System::initialise() {
 bool System::needs_rebuild() const {
   const auto& p = st_.p;
   const double lim = 0.25 * st_.skin_m * st_.skin_m;  // half the skin, squared
-  const std::size_t n = p.size();
-  for (std::size_t i = 0; i < n; ++i) {
-    const double dx = min_image(p.x[i] - st_.ref_x[i], length_m_);
-    const double dy = min_image(p.y[i] - st_.ref_y[i], width_m_);
-    const double dz = p.z[i] - st_.ref_z[i];
-    if (dx * dx + dy * dy + dz * dz > lim) return true;
+  std::vector<char> moved(std::max(1, threads_), 0);
+  parallel_ranges(threads_, p.size(), [&](int t, std::size_t b, std::size_t e) {
+    for (std::size_t i = b; i < e; ++i) {
+      const double dx = min_image(p.x[i] - st_.ref_x[i], length_m_);
+      const double dy = min_image(p.y[i] - st_.ref_y[i], width_m_);
+      const double dz = p.z[i] - st_.ref_z[i];
+      if (dx * dx + dy * dy + dz * dz > lim) {
+        moved[t] = 1;
+        return;
+      }
+    }
+  });
+  for (char m : moved) {
+    if (m) return true;
   }
   return false;
 }
@@ -120,7 +146,8 @@ void System::rebuild() {
   nl = NeighborList{};
   nl.start.assign(n + 1, 0);
   const bool hist = law_.has_tangential();
-  nl.partner.reserve(old.partner.size() + n);
+  std::vector<std::vector<std::int32_t>> parts(std::max(1, threads_));
+  std::vector<std::size_t> part_begin(parts.size() + 1, n);
 
   // Offsets along one periodic axis covering +-reach cells, each distinct cell once.
   auto axis_offsets = [](int reach, int ncells) {
@@ -132,66 +159,83 @@ void System::rebuild() {
     }
     return v;
   };
-  auto consider = [&](std::size_t i, std::size_t j) {
+  auto consider = [&](std::vector<std::int32_t>& out, std::size_t i, std::size_t j) {
     if (is_wall(p.role[i]) && is_wall(p.role[j])) return;
     const double dx = min_image(p.x[i] - p.x[j], length_m_);
     const double dy = min_image(p.y[i] - p.y[j], width_m_);
     const double dz = p.z[i] - p.z[j];
     const double cut = p.radius[i] + p.radius[j] + st_.skin_m;
-    if (dx * dx + dy * dy + dz * dz < cut * cut) nl.partner.push_back(std::int32_t(j));
+    if (dx * dx + dy * dy + dz * dz < cut * cut) out.push_back(std::int32_t(j));
   };
-  for (std::size_t i = 0; i < n; ++i) {
-    nl.start[i] = std::int32_t(nl.partner.size());
-    int cx, cy, cz;
-    cell_of(i, cx, cy, cz);
-    const bool big = is_big(i);
-    const int rx = big ? int(std::ceil((p.radius[i] + r_cell + st_.skin_m) / csx)) : 1;
-    const int ry = big ? int(std::ceil((p.radius[i] + r_cell + st_.skin_m) / csy)) : 1;
-    const int rz = big ? int(std::ceil((p.radius[i] + r_cell + st_.skin_m) / cs)) : 1;
-    const bool absx = 2 * rx + 1 >= nx, absy = 2 * ry + 1 >= ny;
-    const auto ox = axis_offsets(rx, nx), oy = axis_offsets(ry, ny);
-    for (int dz = -rz; dz <= rz; ++dz) {
-      const int z = cz + dz;
-      if (z < 0 || z >= nz) continue;
-      for (int oyv : oy) {
-        const int y = absy ? oyv : ((cy + oyv) % ny + ny) % ny;
-        for (int oxv : ox) {
-          const int x = absx ? oxv : ((cx + oxv) % nx + nx) % nx;
-          const std::size_t c = (std::size_t(z) * ny + y) * nx + x;
-          for (std::int32_t k = cell_start[c]; k < cell_start[c + 1]; ++k) {
-            const std::size_t j = std::size_t(cell_items[k]);
-            if (j == i) continue;
-            // Ownership of a pair: an ordinary pair belongs to its lower index; a pair with a
-            // big particle belongs to the big one (to the lower index if both are big).
-            const bool jbig = is_big(j);
-            if (big) {
-              if (jbig && j < i) continue;
-            } else {
-              if (jbig || j < i) continue;
+  // Each thread lists the partners of its own range of i; the ranges are then concatenated in
+  // order, so the list is the same whatever the thread count.
+  parallel_ranges(threads_, n, [&](int t, std::size_t b, std::size_t e) {
+    auto& out = parts[t];
+    out.clear();
+    part_begin[t] = b;
+    for (std::size_t i = b; i < e; ++i) {
+      nl.start[i] = std::int32_t(out.size());
+      int cx, cy, cz;
+      cell_of(i, cx, cy, cz);
+      const bool big = is_big(i);
+      const int rx = big ? int(std::ceil((p.radius[i] + r_cell + st_.skin_m) / csx)) : 1;
+      const int ry = big ? int(std::ceil((p.radius[i] + r_cell + st_.skin_m) / csy)) : 1;
+      const int rz = big ? int(std::ceil((p.radius[i] + r_cell + st_.skin_m) / cs)) : 1;
+      const bool absx = 2 * rx + 1 >= nx, absy = 2 * ry + 1 >= ny;
+      const auto ox = axis_offsets(rx, nx), oy = axis_offsets(ry, ny);
+      for (int dz = -rz; dz <= rz; ++dz) {
+        const int z = cz + dz;
+        if (z < 0 || z >= nz) continue;
+        for (int oyv : oy) {
+          const int y = absy ? oyv : ((cy + oyv) % ny + ny) % ny;
+          for (int oxv : ox) {
+            const int x = absx ? oxv : ((cx + oxv) % nx + nx) % nx;
+            const std::size_t c = (std::size_t(z) * ny + y) * nx + x;
+            for (std::int32_t k = cell_start[c]; k < cell_start[c + 1]; ++k) {
+              const std::size_t j = std::size_t(cell_items[k]);
+              if (j == i) continue;
+              // Ownership of a pair: an ordinary pair belongs to its lower index; a pair with a
+              // big particle belongs to the big one (to the lower index if both are big).
+              const bool jbig = is_big(j);
+              if (big) {
+                if (jbig && j < i) continue;
+              } else {
+                if (jbig || j < i) continue;
+              }
+              consider(out, i, j);
             }
-            consider(i, j);
           }
         }
       }
     }
-  }
-  nl.start[n] = std::int32_t(nl.partner.size());
+  });
+  std::size_t total = 0;
+  std::vector<std::size_t> base(parts.size());
+  for (std::size_t t = 0; t < parts.size(); ++t) base[t] = total, total += parts[t].size();
+  nl.partner.resize(total);
+  nl.start[n] = std::int32_t(total);
+  parallel_ranges(threads_, n, [&](int t, std::size_t b, std::size_t e) {
+    for (std::size_t i = b; i < e; ++i) nl.start[i] += std::int32_t(base[t]);
+    std::copy(parts[t].begin(), parts[t].end(), nl.partner.begin() + base[t]);
+  });
 
   if (hist) {
     const std::size_t m = nl.partner.size();
     nl.hx.assign(m, 0), nl.hy.assign(m, 0), nl.hz.assign(m, 0);
     if (!old.start.empty()) {
-      for (std::size_t i = 0; i < n; ++i) {
-        const auto ob = old.start[i], oe = old.start[i + 1];
-        for (auto e = nl.start[i]; e < nl.start[i + 1]; ++e) {
-          for (auto o = ob; o < oe; ++o) {
-            if (old.partner[o] == nl.partner[e]) {
-              nl.hx[e] = old.hx[o], nl.hy[e] = old.hy[o], nl.hz[e] = old.hz[o];
-              break;
+      parallel_ranges(threads_, n, [&](int, std::size_t ib, std::size_t ie) {
+        for (std::size_t i = ib; i < ie; ++i) {
+          const auto ob = old.start[i], oe = old.start[i + 1];
+          for (auto e = nl.start[i]; e < nl.start[i + 1]; ++e) {
+            for (auto o = ob; o < oe; ++o) {
+              if (old.partner[o] == nl.partner[e]) {
+                nl.hx[e] = old.hx[o], nl.hy[e] = old.hy[o], nl.hz[e] = old.hz[o];
+                break;
+              }
             }
           }
         }
-      }
+      });
     }
   }
 }
@@ -208,34 +252,44 @@ void System::compute_forces(PlaneForces* planes) {
   const double L = length_m_, W = width_m_;
   const std::size_t np = planes ? planes->fz_n.size() : 0;
   if (scratch_.size() != std::size_t(nt)) scratch_.assign(nt, {});
-  double max_overlap = 0;
+  std::vector<double> max_overlap(nt, 0.0);
+  if (planes) {
+    std::fill(planes->fx_n.begin(), planes->fx_n.end(), 0.0);
+    std::fill(planes->fz_n.begin(), planes->fz_n.end(), 0.0);
+  }
 
-#pragma omp parallel num_threads(nt) reduction(max : max_overlap)
-  {
-    const int t = omp_get_thread_num();
-    auto& buf = scratch_[t];
-    buf.assign(6 * n + 2 * np, 0.0);
-    double* fx = buf.data();
-    double* fy = fx + n;
-    double* fz = fy + n;
-    double* tx = fz + n;
-    double* ty = tx + n;
-    double* tz = ty + n;
-    double* pfx = tz + n;
-    double* pfz = pfx + np;
-#pragma omp for schedule(static)
-    for (std::size_t i = 0; i < n; ++i) {
+  // Half list: the pair (i, j) adds to j as well, which may belong to another range. Range 0
+  // accumulates straight into the particle arrays, every other range into its own buffer;
+  // then each range adds the buffers, in range order, over its own particles.
+  parallel_ranges(nt, n, [&](int t, std::size_t b, std::size_t e) {
+    for (auto* v : {&p.fx, &p.fy, &p.fz, &p.tx, &p.ty, &p.tz})
+      std::fill(v->begin() + b, v->begin() + e, 0.0);
+    if (t > 0) scratch_[t].assign(6 * n + 2 * np, 0.0);
+  });
+  auto body = [&](int t, std::size_t b, std::size_t e) {
+    double *fx, *fy, *fz, *tx, *ty, *tz, *pfx, *pfz;
+    if (t == 0) {
+      fx = p.fx.data(), fy = p.fy.data(), fz = p.fz.data();
+      tx = p.tx.data(), ty = p.ty.data(), tz = p.tz.data();
+      pfx = planes ? planes->fx_n.data() : nullptr, pfz = planes ? planes->fz_n.data() : nullptr;
+    } else {
+      double* buf = scratch_[t].data();
+      fx = buf, fy = fx + n, fz = fy + n, tx = fz + n, ty = tx + n, tz = ty + n;
+      pfx = tz + n, pfz = pfx + np;
+    }
+    double mo = 0;
+    for (std::size_t i = b; i < e; ++i) {
       const double xi = p.x[i], yi = p.y[i], zi = p.z[i], ri = p.radius[i];
       const double imi = p.inv_mass[i];
-      for (auto e = nl.start[i]; e < nl.start[i + 1]; ++e) {
-        const std::size_t j = std::size_t(nl.partner[e]);
+      for (auto k = nl.start[i]; k < nl.start[i + 1]; ++k) {
+        const std::size_t j = std::size_t(nl.partner[k]);
         const double dx = min_image(xi - p.x[j], L);
         const double dy = min_image(yi - p.y[j], W);
         const double dz = zi - p.z[j];
         const double rsum = ri + p.radius[j];
         const double r2 = dx * dx + dy * dy + dz * dz;
         if (r2 >= rsum * rsum) {
-          if constexpr (kTangential) nl.hx[e] = nl.hy[e] = nl.hz[e] = 0;
+          if constexpr (kTangential) nl.hx[k] = nl.hy[k] = nl.hz[k] = 0;
           continue;
         }
         const double r = std::sqrt(r2);
@@ -243,7 +297,7 @@ void System::compute_forces(PlaneForces* planes) {
         const double inv_r = 1.0 / r;
         const Vec3 nrm{dx * inv_r, dy * inv_r, dz * inv_r};
         const double rj = p.radius[j];
-        max_overlap = std::max(max_overlap, overlap / (2 * std::min(ri, rj)));
+        mo = std::max(mo, overlap / (2 * std::min(ri, rj)));
         const double m_eff = 1.0 / (imi + p.inv_mass[j]);
         // Relative velocity of i's contact point against j's: v_i - v_j - (ri w_i + rj w_j) x n.
         const double ox = ri * p.wx[i] + rj * p.wx[j];
@@ -257,9 +311,9 @@ void System::compute_forces(PlaneForces* planes) {
         double fxi = fn * nrm.x, fyi = fn * nrm.y, fzi = fn * nrm.z;
         if constexpr (kTangential) {
           const Vec3 vt{vrx - vn * nrm.x, vry - vn * nrm.y, vrz - vn * nrm.z};
-          Vec3 xi_t{nl.hx[e], nl.hy[e], nl.hz[e]};
+          Vec3 xi_t{nl.hx[k], nl.hy[k], nl.hz[k]};
           const Vec3 ft = tangential_force_n(xi_t, nrm, vt, dt, kt, pem ? gt * m_eff : gt, mu, fn);
-          nl.hx[e] = xi_t.x, nl.hy[e] = xi_t.y, nl.hz[e] = xi_t.z;
+          nl.hx[k] = xi_t.x, nl.hy[k] = xi_t.y, nl.hz[k] = xi_t.z;
           fxi += ft.x, fyi += ft.y, fzi += ft.z;
           // Torque r x F with the contact point at -ri n from i and +rj n from j (force -F_t).
           const double cx = nrm.y * ft.z - nrm.z * ft.y;
@@ -277,114 +331,116 @@ void System::compute_forces(PlaneForces* planes) {
           const long k0 = std::max(0L, long(std::ceil((zlo - planes->z0_m) / planes->dz_m)));
           const long k1 =
               std::min(long(np) - 1, long(std::floor((zhi - planes->z0_m) / planes->dz_m)));
-          for (long k = k0; k <= k1; ++k) {
-            const double zk = planes->z0_m + k * planes->dz_m;
-            if (zk <= zlo || zk >= zhi) continue;
-            pfx[k] += sgn * fxi, pfz[k] += sgn * fzi;
+          for (long q = k0; q <= k1; ++q) {
+            const double zq = planes->z0_m + q * planes->dz_m;
+            if (zq <= zlo || zq >= zhi) continue;
+            pfx[q] += sgn * fxi, pfz[q] += sgn * fzi;
           }
         }
       }
     }
+    max_overlap[t] = mo;
+  };
+  parallel_ranges(nt, n, body);
+  if (nt > 1) {
+    parallel_ranges(nt, n, [&](int, std::size_t b, std::size_t e) {
+      for (int u = 1; u < nt; ++u) {
+        const double* q = scratch_[u].data();
+        for (std::size_t i = b; i < e; ++i) {
+          p.fx[i] += q[i], p.fy[i] += q[n + i], p.fz[i] += q[2 * n + i];
+          p.tx[i] += q[3 * n + i], p.ty[i] += q[4 * n + i], p.tz[i] += q[5 * n + i];
+        }
+      }
+    });
   }
-  // Reduce per-thread buffers in thread order: the same bits for the same thread count.
-  std::fill(p.fx.begin(), p.fx.end(), 0.0);
-  std::fill(p.fy.begin(), p.fy.end(), 0.0);
-  std::fill(p.fz.begin(), p.fz.end(), 0.0);
-  std::fill(p.tx.begin(), p.tx.end(), 0.0);
-  std::fill(p.ty.begin(), p.ty.end(), 0.0);
-  std::fill(p.tz.begin(), p.tz.end(), 0.0);
-  for (int t = 0; t < nt; ++t) {
-    const double* b = scratch_[t].data();
-    for (std::size_t i = 0; i < n; ++i) {
-      p.fx[i] += b[i], p.fy[i] += b[n + i], p.fz[i] += b[2 * n + i];
-      p.tx[i] += b[3 * n + i], p.ty[i] += b[4 * n + i], p.tz[i] += b[5 * n + i];
-    }
-    for (std::size_t k = 0; k < np; ++k) {
-      planes->fx_n[k] += b[6 * n + k];
-      planes->fz_n[k] += b[6 * n + np + k];
-    }
+  for (int u = 1; u < nt && planes; ++u) {
+    const double* q = scratch_[u].data() + 6 * n;
+    for (std::size_t k = 0; k < np; ++k) planes->fx_n[k] += q[k], planes->fz_n[k] += q[np + k];
   }
-  stats_.max_overlap_frac = max_overlap;
+  stats_.max_overlap_frac = *std::max_element(max_overlap.begin(), max_overlap.end());
 
   // Body forces, preparation drag and the flat backing planes (frictionless: they only keep
   // grains from slipping through the gaps of the wall-particle layers).
   auto& lid = st_.lid;
   const double plane_top = lid.ref_z_m + lid.plane_offset_m;
-  double lid_fz = 0;
   const double drag = st_.drag_tau_s > 0 ? 1.0 / st_.drag_tau_s : 0.0;
-  for (std::size_t i = 0; i < n; ++i) {
-    if (p.role[i] == Role::kTopWall) {
-      lid_fz += p.fz[i];
-      continue;
+  std::vector<double> lid_part(nt, 0.0);
+  parallel_ranges(nt, n, [&](int t, std::size_t b, std::size_t e) {
+    double lid_fz = 0;
+    for (std::size_t i = b; i < e; ++i) {
+      if (p.role[i] == Role::kTopWall) {
+        lid_fz += p.fz[i];
+        continue;
+      }
+      if (p.role[i] == Role::kBottomWall) continue;
+      const double m = p.mass[i], r = p.radius[i];
+      p.fz[i] -= m * gravity_;
+      if (drag > 0) {
+        p.fx[i] -= m * drag * p.vx[i], p.fy[i] -= m * drag * p.vy[i];
+        p.fz[i] -= m * drag * p.vz[i];
+      }
+      const double c = pem ? gn * m : gn;
+      if (bottom_plane_ && p.z[i] < r) p.fz[i] += normal_force_n(r - p.z[i], p.vz[i], kn, c);
+      if (lid.enabled && p.z[i] + r > plane_top) {
+        const double f = normal_force_n(p.z[i] + r - plane_top, -(p.vz[i] - lid.vz_mps), kn, c);
+        p.fz[i] -= f;
+        lid_fz += f;
+      }
     }
-    if (p.role[i] == Role::kBottomWall) continue;
-    const double m = p.mass[i], r = p.radius[i];
-    p.fz[i] -= m * gravity_;
-    if (drag > 0) {
-      p.fx[i] -= m * drag * p.vx[i], p.fy[i] -= m * drag * p.vy[i], p.fz[i] -= m * drag * p.vz[i];
-    }
-    const double c = pem ? gn * m : gn;
-    if (bottom_plane_ && p.z[i] < r) {
-      p.fz[i] += normal_force_n(r - p.z[i], p.vz[i], kn, c);
-    }
-    if (lid.enabled && p.z[i] + r > plane_top) {
-      const double f = normal_force_n(p.z[i] + r - plane_top, -(p.vz[i] - lid.vz_mps), kn, c);
-      p.fz[i] -= f;
-      lid_fz += f;
-    }
-  }
-  lid.fz_n = lid_fz;
+    lid_part[t] = lid_fz;
+  });
+  lid.fz_n = 0;
+  for (double f : lid_part) lid.fz_n += f;  // in thread order
 }
 
 void System::step(PlaneForces* planes) {
   auto& p = st_.p;
   auto& lid = st_.lid;
   const std::size_t n = p.size();
-  const double h = 0.5 * dt_s_;
+  const double h = 0.5 * dt_s_, dt = dt_s_;
   auto lid_acc = [&] {
     double a = (lid.fz_n - lid.load_n) / lid.mass_kg - gravity_;
     if (lid.drag_tau_s > 0) a -= lid.vz_mps / lid.drag_tau_s;
     return a;
   };
-  for (std::size_t i = 0; i < n; ++i) {
-    const double im = p.inv_mass[i];
-    if (im == 0) continue;
-    p.vx[i] += h * p.fx[i] * im, p.vy[i] += h * p.fy[i] * im, p.vz[i] += h * p.fz[i] * im;
-    const double ii = p.inv_inertia[i];
-    p.wx[i] += h * p.tx[i] * ii, p.wy[i] += h * p.ty[i] * ii, p.wz[i] += h * p.tz[i] * ii;
-    p.x[i] += dt_s_ * p.vx[i], p.y[i] += dt_s_ * p.vy[i], p.z[i] += dt_s_ * p.vz[i];
-  }
   if (lid.enabled) {
     lid.vz_mps += h * lid_acc();
-    lid.ref_z_m += dt_s_ * lid.vz_mps;
-    for (std::size_t i = 0; i < n; ++i) {
-      if (p.role[i] != Role::kTopWall) continue;
-      p.vx[i] = lid.vx_mps, p.vy[i] = 0, p.vz[i] = lid.vz_mps;
-      p.x[i] += dt_s_ * lid.vx_mps, p.z[i] += dt_s_ * lid.vz_mps;
+    lid.ref_z_m += dt * lid.vz_mps;
+  }
+  parallel_ranges(threads_, n, [&](int, std::size_t b, std::size_t e) {
+    for (std::size_t i = b; i < e; ++i) {
+      const double im = p.inv_mass[i];
+      if (im == 0) {
+        if (p.role[i] == Role::kTopWall && lid.enabled) {
+          p.vx[i] = lid.vx_mps, p.vy[i] = 0, p.vz[i] = lid.vz_mps;
+          p.x[i] += dt * lid.vx_mps, p.z[i] += dt * lid.vz_mps;
+        }
+        continue;
+      }
+      p.vx[i] += h * p.fx[i] * im, p.vy[i] += h * p.fy[i] * im, p.vz[i] += h * p.fz[i] * im;
+      const double ii = p.inv_inertia[i];
+      p.wx[i] += h * p.tx[i] * ii, p.wy[i] += h * p.ty[i] * ii, p.wz[i] += h * p.tz[i] * ii;
+      p.x[i] += dt * p.vx[i], p.y[i] += dt * p.vy[i], p.z[i] += dt * p.vz[i];
     }
-  }
+  });
   if (needs_rebuild()) rebuild();
-  if (planes) {
-    std::fill(planes->fx_n.begin(), planes->fx_n.end(), 0.0);
-    std::fill(planes->fz_n.begin(), planes->fz_n.end(), 0.0);
-  }
   if (law_.has_tangential())
     compute_forces<true>(planes);
   else
     compute_forces<false>(planes);
-  for (std::size_t i = 0; i < n; ++i) {
-    const double im = p.inv_mass[i];
-    if (im == 0) continue;
-    p.vx[i] += h * p.fx[i] * im, p.vy[i] += h * p.fy[i] * im, p.vz[i] += h * p.fz[i] * im;
-    const double ii = p.inv_inertia[i];
-    p.wx[i] += h * p.tx[i] * ii, p.wy[i] += h * p.ty[i] * ii, p.wz[i] += h * p.tz[i] * ii;
-  }
-  if (lid.enabled) {
-    lid.vz_mps += h * lid_acc();
-    for (std::size_t i = 0; i < n; ++i) {
-      if (p.role[i] == Role::kTopWall) p.vz[i] = lid.vz_mps;
+  if (lid.enabled) lid.vz_mps += h * lid_acc();
+  parallel_ranges(threads_, n, [&](int, std::size_t b, std::size_t e) {
+    for (std::size_t i = b; i < e; ++i) {
+      const double im = p.inv_mass[i];
+      if (im == 0) {
+        if (p.role[i] == Role::kTopWall && lid.enabled) p.vz[i] = lid.vz_mps;
+        continue;
+      }
+      p.vx[i] += h * p.fx[i] * im, p.vy[i] += h * p.fy[i] * im, p.vz[i] += h * p.fz[i] * im;
+      const double ii = p.inv_inertia[i];
+      p.wx[i] += h * p.tx[i] * ii, p.wy[i] += h * p.ty[i] * ii, p.wz[i] += h * p.tz[i] * ii;
     }
-  }
+  });
   ++st_.step;
 }
 

@@ -1,0 +1,173 @@
+// DEM throughput benchmark (not a test): particle-steps per second of the sheared phase of a
+// preset, at several thread counts, and optionally the identical state written out for
+// LIGGGHTS and LAMMPS so that tests/bench/dem_vs_reference.sh can time them on the same
+// machine. Preparation is done with springs 100x softer (dt auto) to keep it short; the state
+// is then sheared with the preset's own contact law and dt for a warm-up before timing.
+//
+//   dem_bench [--preset L2] [--scale paper] [--threads 1,2] [--steps 2000] [--warmup 1000]
+//             [--reference-dir DIR]
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <cstdlib>
+#include <fstream>
+#include <iostream>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "engine/dem/shear_cell.h"
+#include "engine/scene/presets.h"
+#include "engine/scene/stability.h"
+
+using namespace segscale;
+
+namespace {
+
+void write_reference(const std::string& dir, const dem::ShearCell& cell, long long steps) {
+  const auto& s = cell.scene();
+  const auto& p = cell.system().particles();
+  double zmin = 0, zmax = 0;
+  for (std::size_t i = 0; i < p.size(); ++i) zmax = std::max(zmax, p.z[i] + p.radius[i]);
+  zmax += 0.01;
+  // Types: 1 bulk, 2 intruder, 3 bottom wall (not integrated), 4 lid (moves at u0).
+  auto type_of = [&](std::size_t i) { return int(p.role[i]) + 1; };
+  for (const bool lammps : {false, true}) {
+    std::ofstream d(dir + (lammps ? "/lammps.data" : "/liggghts.data"));
+    d.precision(17);
+    d << "segscale state for the reference benchmark\n\n" << p.size() << " atoms\n4 atom types\n\n";
+    d << "0 " << s.length_m << " xlo xhi\n0 " << s.width_m << " ylo yhi\n"
+      << zmin - 0.005 << " " << zmax << " zlo zhi\n\nAtoms\n\n";
+    for (std::size_t i = 0; i < p.size(); ++i) {
+      // atom_style granular/sphere: id type diameter density x y z
+      d << i + 1 << " " << type_of(i) << " " << 2 * p.radius[i] << " " << s.density_kgm3 << " "
+        << p.x[i] << " " << p.y[i] << " " << p.z[i] << "\n";
+    }
+    d << "\nVelocities\n\n";
+    for (std::size_t i = 0; i < p.size(); ++i) {
+      d << i + 1 << " " << p.vx[i] << " " << p.vy[i] << " " << p.vz[i] << " " << p.wx[i] << " "
+        << p.wy[i] << " " << p.wz[i] << "\n";
+    }
+  }
+  const double skin = cell.system().snapshot().skin_m;
+  {
+    std::ofstream in(dir + "/in.liggghts");
+    in << "atom_style granular\natom_modify map array\nboundary p p f\nnewton off\n"
+          "communicate single vel yes\nunits si\nprocessors * 1 1\n"
+          "read_data liggghts.data\n"
+       << "neighbor " << skin << " bin\nneigh_modify delay 0\n"
+       << "fix m1 all property/global kn peratomtypepair 4";
+    for (int k = 0; k < 16; ++k) in << " " << s.kn_npm;
+    in << "\nfix m2 all property/global kt peratomtypepair 4";
+    for (int k = 0; k < 16; ++k) in << " " << s.kt_npm;
+    in << "\nfix m3 all property/global gamman peratomtypepair 4";
+    for (int k = 0; k < 16; ++k) in << " " << s.gamma_n;
+    in << "\nfix m4 all property/global gammat peratomtypepair 4";
+    for (int k = 0; k < 16; ++k) in << " " << s.gamma_t;
+    in << "\nfix m5 all property/global coefficientFriction peratomtypepair 4";
+    for (int k = 0; k < 16; ++k) in << " " << s.friction;
+    in << "\npair_style gran model hooke/stiffness tangential history limitForce on\n"
+          "pair_coeff * *\n"
+       << "timestep " << s.dt_s << "\n"
+       << "group free type 1 2\ngroup lid type 4\n"
+          "fix gravi free gravity "
+       << s.gravity_mps2
+       << " vector 0.0 0.0 -1.0\n"
+          "fix integr free nve/sphere\n"
+       << "fix lidmove lid move linear " << s.u0_mps << " 0.0 0.0\n"
+       << "thermo 1000\nrun " << steps << "\n";
+  }
+  {
+    std::ofstream in(dir + "/in.lammps");
+    in << "atom_style sphere\natom_modify map array\nboundary p p f\nnewton off\n"
+          "comm_modify vel yes\nunits si\nprocessors * 1 1\n"
+          "read_data lammps.data\n"
+       << "neighbor " << skin << " bin\nneigh_modify delay 0\n"
+       << "pair_style gran/hooke/history " << s.kn_npm << " " << s.kt_npm << " " << s.gamma_n << " "
+       << s.gamma_t << " " << s.friction << " 1\npair_coeff * *\n"
+       << "timestep " << s.dt_s << "\n"
+       << "group free type 1 2\ngroup lid type 4\n"
+          "fix gravi free gravity "
+       << s.gravity_mps2
+       << " vector 0.0 0.0 -1.0\n"
+          "fix integr free nve/sphere\n"
+       << "fix lidmove lid move linear " << s.u0_mps << " 0.0 0.0\n"
+       << "thermo 1000\nrun " << steps << "\n";
+  }
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  std::string preset = "L2", scale = "paper", threads_arg = "1,2", ref_dir;
+  long long steps = 2000, warmup = 1000;
+  for (int i = 1; i + 1 < argc; i += 2) {
+    const std::string k = argv[i], v = argv[i + 1];
+    if (k == "--preset")
+      preset = v;
+    else if (k == "--scale")
+      scale = v;
+    else if (k == "--threads")
+      threads_arg = v;
+    else if (k == "--steps")
+      steps = std::atoll(v.c_str());
+    else if (k == "--warmup")
+      warmup = std::atoll(v.c_str());
+    else if (k == "--reference-dir")
+      ref_dir = v;
+    else {
+      std::cerr << "dem_bench: unknown option " << k << "\n";
+      return 2;
+    }
+  }
+  auto scene_r = dem_preset(preset, scale);
+  if (!scene_r.is_ok()) {
+    std::cerr << "dem_bench: " << scene_r.status().message() << "\n";
+    return 2;
+  }
+  DemScene scene = scene_r.value();
+  scene.dt_auto = scene.dt_auto || !analyse_stability(scene).runnable;
+  scene.duration_s = 1e3;  // never reached: the benchmark stops after its steps
+  DemScene soft = scene;
+  soft.kn_npm /= 100, soft.kt_npm /= 100;
+  soft.dt_auto = true;
+  soft.settle_s = 0.4;
+  dem::ShearCell prep(soft, 2);
+  if (auto st = prep.prepare(nullptr, {}); !st.is_ok()) {
+    std::cerr << "dem_bench: preparation failed: " << st.message() << "\n";
+    return 4;
+  }
+  auto state = prep.snapshot();
+  // The skin the production scene would use (ShearCell's rule), not the soft preparation's.
+  const double skin =
+      std::clamp(40 * scene.u0_mps * dem::ShearCell(scene, 1).scene().dt_s,
+                 0.1 * scene.smallest_diameter_m(), 0.5 * scene.smallest_diameter_m());
+  state.system.skin_m = skin;
+  std::vector<int> threads;
+  std::stringstream ts(threads_arg);
+  for (std::string t; std::getline(ts, t, ',');) threads.push_back(std::atoi(t.c_str()));
+
+  std::printf("# %s/%s: %zu particles, dt = %.3g s, %lld warm-up + %lld timed steps\n",
+              preset.c_str(), scale.c_str(), prep.particle_count(),
+              dem::ShearCell(scene, 1).scene().dt_s, warmup, steps);
+  std::printf("%-8s %-12s %-16s %s\n", "threads", "wall_s", "particle_steps/s", "rebuilds");
+  for (int t : threads) {
+    dem::ShearCell cell(scene, t);
+    cell.restore(state);
+    if (auto st = cell.shear(nullptr, {}, warmup); !st.is_ok()) {
+      std::cerr << "dem_bench: warm-up failed: " << st.message() << "\n";
+      return 4;
+    }
+    if (!ref_dir.empty() && t == threads.front()) write_reference(ref_dir, cell, steps);
+    const long long r0 = cell.system().rebuilds();
+    const auto t0 = std::chrono::steady_clock::now();
+    if (auto st = cell.shear(nullptr, {}, steps); !st.is_ok()) {
+      std::cerr << "dem_bench: run failed: " << st.message() << "\n";
+      return 4;
+    }
+    const double el = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    std::printf("%-8d %-12.3f %-16.4g %lld\n", t, el, double(cell.particle_count()) * steps / el,
+                cell.system().rebuilds() - r0);
+  }
+  return 0;
+}
