@@ -1,6 +1,7 @@
 # JSON and HTTP mapping, and the command line: the outermost layer.
 add_library(segscale_api
   json/scene_json.cpp
+  json/result_json.cpp
   cli/commands.cpp
 )
 target_link_libraries(segscale_api PUBLIC segscale_server segscale_engine nlohmann_json::nlohmann_json

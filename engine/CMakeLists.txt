@@ -3,6 +3,12 @@ add_library(segscale_engine
   core/status.cpp
   dem/contact/linear_oscillator.cpp
   dem/system.cpp
+  analysis/profiles.cpp
+  analysis/checkpoints.cpp
+  analysis/scaling_fit.cpp
+  analysis/validity.cpp
+  analysis/mixture.cpp
+  analysis/study.cpp
   dem/shear_cell.cpp
   scene/dem_scene.cpp
   scene/range_check.cpp

@@ -1,3 +1,4 @@
-# Daemon, persistent queue, worker pool and lifecycle (issue 7); depends on storage/ and engine/.
-add_library(segscale_server INTERFACE)
-target_link_libraries(segscale_server INTERFACE segscale_storage segscale_engine)
+# Job runners now; the daemon, persistent queue, worker pool and lifecycle (issue 7) join them.
+# Depends on storage/ and engine/ only.
+add_library(segscale_server jobs/dem_job.cpp)
+target_link_libraries(segscale_server PUBLIC segscale_storage segscale_engine)

@@ -38,3 +38,15 @@ add_executable(dem_bench bench/dem_bench.cpp)
 target_link_libraries(dem_bench PRIVATE segscale_engine)
 target_include_directories(dem_bench PRIVATE ${PROJECT_SOURCE_DIR})
 set_target_properties(dem_bench PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})
+
+# segscale run end to end on a short L2 quick job, and a refusal with the stability reason.
+add_test(NAME cli.run_L2_quick_short
+  COMMAND ${CMAKE_COMMAND} -DEXPECTED=0 -DCMD=$<TARGET_FILE:segscale>
+          "-DARGS=run;${CMAKE_CURRENT_SOURCE_DIR}/support/scenes/l2_quick_short.json;--out;${CMAKE_CURRENT_BINARY_DIR}/run_l2_short"
+          "-DEXPECT_FILES=${CMAKE_CURRENT_BINARY_DIR}/run_l2_short/summary.json;${CMAKE_CURRENT_BINARY_DIR}/run_l2_short/raw.json"
+          -P ${CMAKE_CURRENT_SOURCE_DIR}/support/expect_exit.cmake)
+set_tests_properties(cli.run_L2_quick_short PROPERTIES LABELS cli)
+segscale_cli_test(run_S1_paper_refused 3 run --preset S1 --scale paper --out ${CMAKE_CURRENT_BINARY_DIR}/run_s1)
+segscale_test(scaling_fit_test engine/analysis/scaling_fit_test.cpp segscale_engine)
+segscale_test(profiles_test engine/analysis/profiles_test.cpp segscale_engine)
+segscale_test(dem_job_test server/jobs/dem_job_test.cpp segscale_api)

@@ -9,10 +9,11 @@
 #include <filesystem>
 #include <iomanip>
 
+#include "api/json/result_json.h"
 #include "api/json/scene_json.h"
-#include "engine/dem/shear_cell.h"
 #include "engine/scene/presets.h"
 #include "engine/scene/stability.h"
+#include "server/jobs/dem_job.h"
 
 namespace segscale::cli {
 namespace {
@@ -110,26 +111,6 @@ struct RunArgs {
   int threads = 1;
 };
 
-json raw_outputs_json(const dem::ShearCell& cell) {
-  const auto& o = cell.outputs();
-  json samples = json::array();
-  for (const auto& s : o.samples) {
-    json j = {{"t_s", s.t_s},         {"lid_z_m", s.lid_z_m},       {"count", s.count},
-              {"sum_vx", s.sum_vx},   {"volume_m3", s.volume_m3},   {"plane_fx_n", s.plane_fx_n},
-              {"plane_fz_n", s.plane_fz_n}};
-    if (!s.volume_small_m3.empty()) j["volume_small_m3"] = s.volume_small_m3;
-    samples.push_back(std::move(j));
-  }
-  json j = {{"bin_width_m", o.bin_width_m}, {"bins", o.bins}, {"area_m2", o.area_m2},
-            {"samples", samples}};
-  if (!o.intruder.empty()) {
-    json t = json::array(), z = json::array(), x = json::array(), y = json::array();
-    for (const auto& p : o.intruder) t.push_back(p.t_s), x.push_back(p.x_m), y.push_back(p.y_m), z.push_back(p.z_m);
-    j["intruder"] = {{"t_s", t}, {"x_m", x}, {"y_m", y}, {"z_m", z}};
-  }
-  return j;
-}
-
 int cmd_run(const RunArgs& a, std::ostream& out, std::ostream& err) {
   auto scene = load_scene(a.scene, err);
   if (!scene) return kExitInvalid;
@@ -164,45 +145,52 @@ int cmd_run(const RunArgs& a, std::ostream& out, std::ostream& err) {
     last_print = now;
     const double el = std::chrono::duration<double>(now - t0).count();
     err << "  " << e.phase << " " << std::fixed << std::setprecision(1) << 100 * e.fraction
-        << " %, " << el << " s elapsed, eta " << (e.fraction > 0 ? el * (1 - e.fraction) / e.fraction : 0.0)
-        << " s\n" << std::defaultfloat;
+        << " %, " << el << " s elapsed, eta "
+        << (e.fraction > 0 ? el * (1 - e.fraction) / e.fraction : 0.0) << " s\n"
+        << std::defaultfloat;
   };
-  dem::ShearCell cell(*dem, a.threads);
-  err << "segscale: " << cell.particle_count() << " particles, dt = " << cell.scene().dt_s
-      << " s, " << cell.shear_steps() << " shear steps\n";
-  if (auto st = cell.prepare(nullptr, progress); !st.is_ok()) {
-    err << "segscale: run failed: " << st.message() << "\n";
-    return kExitRunFailed;
+  auto result = server::run_dem_job(*dem, a.threads, nullptr, progress);
+  if (!result.is_ok()) {
+    err << "segscale: run failed: " << result.status().message() << "\n";
+    return result.status().code() == Code::kUnstable ? kExitUnstable : kExitRunFailed;
   }
-  const auto t1 = clock::now();
-  if (auto st = cell.shear(nullptr, progress); !st.is_ok()) {
-    err << "segscale: run failed: " << st.message() << "\n";
-    return kExitRunFailed;
-  }
-  const auto t2 = clock::now();
-  const double prep_s = std::chrono::duration<double>(t1 - t0).count();
-  const double shear_s = std::chrono::duration<double>(t2 - t1).count();
-  const double psteps = double(cell.particle_count()) * double(cell.shear_steps());
-  json summary = {
-      {"kind", "dem"},
-      {"scene", api::to_json(*dem)},
-      {"run",
-       {{"wall_s", prep_s + shear_s},
-        {"prepare_wall_s", prep_s},
-        {"shear_wall_s", shear_s},
-        {"threads", a.threads},
-        {"steps", cell.shear_steps()},
-        {"particles", cell.particle_count()},
-        {"particle_steps_per_s", psteps / shear_s},
-        {"dt_s", cell.scene().dt_s},
-        {"settle_s", cell.outputs().settle_s},
-        {"settle_mean_speed_mps", cell.outputs().settle_mean_speed_mps},
-        {"neighbor_rebuilds", cell.outputs().rebuilds}}},
-      {"stability", api::to_json(report)},
-  };
-  std::ofstream(a.out_dir + "/raw.json") << raw_outputs_json(cell).dump() << "\n";
+  const json summary = api::dem_summary_json(result.value());
+  std::ofstream(a.out_dir + "/raw.json") << api::dem_raw_json(result.value().raw).dump() << "\n";
   std::ofstream(a.out_dir + "/summary.json") << summary.dump(2) << "\n";
   out << summary.dump(2) << "\n";
+  return kExitOk;
+}
+
+int cmd_analyse(const std::vector<std::string>& dirs, double tolerance, std::ostream& out,
+                std::ostream& err) {
+  std::vector<analysis::IntruderRun> runs;
+  for (const auto& d : dirs) {
+    std::ifstream in(d + "/summary.json");
+    if (!in) {
+      err << "segscale: no summary.json in '" << d << "'\n";
+      return kExitInvalid;
+    }
+    json j;
+    try {
+      j = json::parse(in);
+    } catch (const json::parse_error& e) {
+      err << "segscale: " << d << "/summary.json is not valid JSON: " << e.what() << "\n";
+      return kExitInvalid;
+    }
+    analysis::IntruderRun r;
+    if (!api::intruder_run_from_summary(j, r)) {
+      err << "segscale: '" << d << "' is not an intruder run (no intruder checkpoints)\n";
+      return kExitInvalid;
+    }
+    runs.push_back(std::move(r));
+  }
+  if (!(tolerance > 0 && tolerance < 10)) {
+    err << "segscale: --tolerance = " << tolerance << " must be in (0, 10)\n";
+    return kExitInvalid;
+  }
+  analysis::ValidityOptions opt;
+  opt.tolerance = tolerance;
+  out << api::study_json(analysis::analyse_study(runs, opt)).dump(2) << "\n";
   return kExitOk;
 }
 
@@ -223,6 +211,13 @@ int run(int argc, const char* const* argv, std::ostream& out, std::ostream& err)
   add_scene_options(check, check_args);
   auto* presets = app.add_subcommand("presets", "list preset names and scales");
   RunArgs run_args;
+  std::vector<std::string> analyse_dirs;
+  double tolerance = 0.3;
+  auto* analyse = app.add_subcommand(
+      "analyse", "fit the scaling laws over finished intruder runs (their --out folders)");
+  analyse->add_option("runs", analyse_dirs, "run output folders")->required();
+  analyse->add_option("--tolerance", tolerance,
+                      "validity tolerance on the binned mean relative error (default 0.3)");
   auto* runc = app.add_subcommand("run", "run one job in-process and write DIR/summary.json");
   add_scene_options(runc, run_args.scene);
   runc->add_option("--out", run_args.out_dir, "output folder (default segscale-run)");
@@ -245,6 +240,7 @@ int run(int argc, const char* const* argv, std::ostream& out, std::ostream& err)
     if (*check) return cmd_check(check_args, out, err);
     if (*presets) return cmd_presets(out);
     if (*runc) return cmd_run(run_args, out, err);
+    if (*analyse) return cmd_analyse(analyse_dirs, tolerance, out, err);
   } catch (const std::exception& e) {
     err << "segscale: internal error: " << e.what() << "\n";
     return kExitRunFailed;

@@ -1,7 +1,8 @@
 // DEM throughput benchmark (not a test): particle-steps per second of the sheared phase of a
 // preset, at several thread counts, and optionally the identical state written out for
 // LIGGGHTS and LAMMPS so that tests/bench/dem_vs_reference.sh can time them on the same
-// machine. Preparation is done with springs 100x softer (dt auto) to keep it short; the state
+// machine. Preparation uses springs no stiffer than the quick scale's (dt auto) to keep it
+// short; the state
 // is then sheared with the preset's own contact law and dt for a warm-up before timing.
 //
 //   dem_bench [--preset L2] [--scale paper] [--threads 1,2] [--steps 2000] [--warmup 1000]
@@ -129,7 +130,8 @@ int main(int argc, char** argv) {
   scene.dt_auto = scene.dt_auto || !analyse_stability(scene).runnable;
   scene.duration_s = 1e3;  // never reached: the benchmark stops after its steps
   DemScene soft = scene;
-  soft.kn_npm /= 100, soft.kt_npm /= 100;
+  // As soft as the quick scale at most (a quick scene is prepared as it is).
+  soft.kn_npm = std::min(soft.kn_npm, 8.1e3), soft.kt_npm = std::min(soft.kt_npm, 8.6e3);
   soft.dt_auto = true;
   soft.settle_s = 0.4;
   dem::ShearCell prep(soft, 2);

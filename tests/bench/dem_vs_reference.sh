@@ -4,7 +4,7 @@
 #
 #   bash tests/bench/dem_vs_reference.sh [PRESET] [SCALE] [STEPS]     (default L2 paper 3000)
 #
-# segscale prepares the cell (springs 100x softer during preparation only), shears it with the
+# segscale prepares the cell (springs at most as stiff as the quick scale, preparation only), shears it with the
 # preset's own law and dt for 1000 warm-up steps, times STEPS steps at 1 and 2 threads, and
 # writes that state for LIGGGHTS (pair gran model hooke/stiffness tangential history,
 # limitForce on) and LAMMPS (pair gran/hooke/history), which then run the same STEPS steps on

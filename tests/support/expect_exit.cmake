@@ -1,5 +1,11 @@
-# Runs CMD with ARGS (a ;-list) and fails unless it exits with EXPECTED.
+# Runs CMD with ARGS (a ;-list) and fails unless it exits with EXPECTED and every file in
+# EXPECT_FILES (a ;-list, optional) exists afterwards.
 execute_process(COMMAND ${CMD} ${ARGS} RESULT_VARIABLE rc OUTPUT_VARIABLE out ERROR_VARIABLE err)
 if(NOT rc EQUAL EXPECTED)
   message(FATAL_ERROR "expected exit ${EXPECTED}, got ${rc}\nstdout:\n${out}\nstderr:\n${err}")
 endif()
+foreach(f IN LISTS EXPECT_FILES)
+  if(NOT EXISTS "${f}")
+    message(FATAL_ERROR "expected file ${f} to exist\nstderr:\n${err}")
+  endif()
+endforeach()

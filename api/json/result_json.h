@@ -1,0 +1,20 @@
+// Result JSON of INTERFACE.md ("summary.json and GET /v1/jobs/{id}/result"): a dem job's
+// sections (run, stability, profiles, intruder or concentration, error), the raw outputs, and
+// the analysis sections (fits, validity). Sections appear only when the job has them.
+#pragma once
+
+#include <nlohmann/json.hpp>
+
+#include "engine/analysis/study.h"
+#include "server/jobs/dem_job.h"
+
+namespace segscale::api {
+
+nlohmann::json dem_summary_json(const server::DemJobResult& r);
+nlohmann::json dem_raw_json(const dem::DemOutputs& raw);
+nlohmann::json study_json(const analysis::StudyResult& s);
+
+// Reads the intruder checkpoints and size ratio back from a dem summary; false if it has none.
+bool intruder_run_from_summary(const nlohmann::json& summary, analysis::IntruderRun& out);
+
+}  // namespace segscale::api

@@ -1,0 +1,58 @@
+#include "server/jobs/dem_job.h"
+
+#include <chrono>
+
+namespace segscale::server {
+
+void analyse_run(DemJobResult& r) {
+  const auto& s = r.scene;
+  analysis::ProfileOptions po;
+  po.density_kgm3 = s.density_kgm3;
+  po.small_diameter_m = s.small_diameter_m;
+  po.large_diameter_m = s.large_diameter_m;
+  po.bulk_diameter_m = s.bulk_diameter_m();
+  po.mixture = s.is_mixture();
+  // The first 10 % of the shear is the start-up of the flow profile, not steady shear.
+  po.skip_s = 0.1 * s.duration_s;
+  r.profile = analysis::time_average(r.raw, po);
+  if (s.intruder != Intruder::kNone) {
+    std::vector<double> t, z;
+    for (const auto& p : r.raw.intruder) t.push_back(p.t_s), z.push_back(p.z_m);
+    analysis::CheckpointOptions co;
+    co.spacing_m = s.bulk_diameter_m();
+    co.direction = s.intruder == Intruder::kLarge ? +1 : -1;
+    co.height_m = s.height_m;
+    r.checkpoints = analysis::segregation_velocities(t, z, r.profile, co);
+  } else {
+    r.concentration = analysis::concentration_from_dem(r.raw, 2);
+  }
+}
+
+Result<DemJobResult> run_dem_job(const DemScene& scene, int threads, const CancelToken* cancel,
+                                 const ProgressSink& progress) {
+  DemJobResult r;
+  r.stability = analyse_stability(scene);
+  if (!r.stability.runnable) {
+    std::string msg = "the scene cannot be integrated stably";
+    for (const auto& p : r.stability.problems) msg += "; " + p;
+    return Status(Code::kUnstable, msg);
+  }
+  using clock = std::chrono::steady_clock;
+  const auto t0 = clock::now();
+  dem::ShearCell cell(scene, threads);
+  if (auto st = cell.prepare(cancel, progress); !st.is_ok()) return st;
+  const auto t1 = clock::now();
+  if (auto st = cell.shear(cancel, progress); !st.is_ok()) return st;
+  const auto t2 = clock::now();
+  r.scene = cell.scene();
+  r.raw = cell.outputs();
+  r.particles = cell.particle_count();
+  r.steps = cell.shear_steps();
+  r.threads = threads;
+  r.prepare_wall_s = std::chrono::duration<double>(t1 - t0).count();
+  r.shear_wall_s = std::chrono::duration<double>(t2 - t1).count();
+  analyse_run(r);
+  return r;
+}
+
+}  // namespace segscale::server

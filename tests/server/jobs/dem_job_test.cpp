@@ -1,0 +1,80 @@
+// A short L2 job end to end through the shared runner and the result JSON: every section the
+// scene has is present and finite where the physics defines it; an unstable scene is refused.
+#include "server/jobs/dem_job.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "api/json/result_json.h"
+#include "tests/support/small_cell.h"
+
+namespace segscale::server {
+namespace {
+
+TEST(DemJob, IntruderJobHasEverySectionWithFiniteValues) {
+  auto s = testing::small_cell("L2");
+  s.height_m = 0.03;
+  s.duration_s = 0.4;
+  s.sample_every_s = 0.01;
+  auto r = run_dem_job(s, 2, nullptr, {});
+  ASSERT_TRUE(r.is_ok()) << r.status().message();
+  const auto j = api::dem_summary_json(r.value());
+  for (const char* k : {"run", "stability", "profiles", "intruder", "error"})
+    EXPECT_TRUE(j.contains(k)) << k;
+  EXPECT_FALSE(j.contains("concentration"));
+  EXPECT_GT(j["run"]["particle_steps_per_s"].get<double>(), 0);
+  // Interior bins (away from the walls and the lid) have grains: every profile value finite,
+  // pressure positive, shear rate non-negative.
+  const auto& p = j["profiles"];
+  const std::size_t nb = p["z_m"].size();
+  ASSERT_GT(nb, 10u);
+  for (std::size_t k = 2; k + 3 < nb; ++k) {
+    for (const char* f : {"vx_mps", "shear_rate_per_s", "pressure_pa", "shear_stress_pa",
+                          "solids_fraction", "inertial_number"}) {
+      ASSERT_TRUE(p[f][k].is_number()) << f << " bin " << k;
+      EXPECT_TRUE(std::isfinite(p[f][k].get<double>())) << f << " bin " << k;
+    }
+    EXPECT_GT(p["pressure_pa"][k].get<double>(), 0);
+    EXPECT_GT(p["solids_fraction"][k].get<double>(), 0.3);
+  }
+  // The lid drags the top: streamwise speed rises towards it.
+  EXPECT_GT(p["vx_mps"][nb - 4].get<double>(), p["vx_mps"][3].get<double>());
+  EXPECT_GT(j["intruder"]["z_m"].size(), 100u);
+  for (const auto& c : j["intruder"]["checkpoints"]) {
+    EXPECT_TRUE(std::isfinite(c["w_seg_mps"].get<double>()));
+    EXPECT_TRUE(c["inertial_number"].is_number());
+  }
+}
+
+TEST(DemJob, MixtureJobHasConcentrationAndNoIntruder) {
+  auto s = testing::small_cell("M2");
+  auto r = run_dem_job(s, 1, nullptr, {});
+  ASSERT_TRUE(r.is_ok()) << r.status().message();
+  const auto j = api::dem_summary_json(r.value());
+  EXPECT_FALSE(j.contains("intruder"));
+  ASSERT_TRUE(j.contains("concentration"));
+  const auto& c = j["concentration"];
+  ASSERT_GT(c["t_s"].size(), 0u);
+  // phibar_s = 0.5 by volume: the column's mean small fraction is near one half.
+  double sum = 0;
+  int n = 0;
+  for (const auto& v : c["phi_small"][0]) {
+    if (v.is_number()) sum += v.get<double>(), ++n;
+  }
+  EXPECT_NEAR(sum / n, 0.5, 0.15);
+  EXPECT_LT(c["com_small_m"][0].get<double>(), c["z_m"].back().get<double>());
+}
+
+TEST(DemJob, UnstableSceneIsRefusedWithTheReason) {
+  auto s = testing::small_cell("S1");
+  s.dt_auto = false;
+  s.dt_s = 5e-5;
+  auto r = run_dem_job(s, 1, nullptr, {});
+  ASSERT_FALSE(r.is_ok());
+  EXPECT_EQ(r.status().code(), Code::kUnstable);
+  EXPECT_NE(r.status().message().find("tangential spring"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace segscale::server
