@@ -9,6 +9,7 @@ add_library(segscale_engine
   analysis/validity.cpp
   analysis/mixture.cpp
   analysis/study.cpp
+  continuum/segregation_model.cpp
   dem/shear_cell.cpp
   scene/dem_scene.cpp
   scene/range_check.cpp
@@ -17,4 +18,6 @@ add_library(segscale_engine
   scene/stability.cpp
 )
 target_include_directories(segscale_engine PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(segscale_engine PUBLIC Eigen3::Eigen OpenMP::OpenMP_CXX)
+target_link_libraries(segscale_engine PUBLIC Eigen3::Eigen OpenMP::OpenMP_CXX
+  PRIVATE SUNDIALS::cvode_shared SUNDIALS::nvecserial_shared SUNDIALS::sunmatrixband_shared
+          SUNDIALS::sunlinsolband_shared)

@@ -50,3 +50,4 @@ segscale_cli_test(run_S1_paper_refused 3 run --preset S1 --scale paper --out ${C
 segscale_test(scaling_fit_test engine/analysis/scaling_fit_test.cpp segscale_engine)
 segscale_test(profiles_test engine/analysis/profiles_test.cpp segscale_engine)
 segscale_test(dem_job_test server/jobs/dem_job_test.cpp segscale_api)
+segscale_test(segregation_model_test engine/continuum/segregation_model_test.cpp segscale_engine)
