@@ -108,7 +108,9 @@ TEST_P(ExtremeCases, CompleteBoundedAndConverge) {
     auto r = solve(s);
     ASSERT_TRUE(r.is_ok()) << GetParam().name << ": " << r.status().message();
     const auto& sol = r.value();
-    EXPECT_GE(sol.phi_min, 0.0) << GetParam().name;  // the solver's constraint
+    // The solver's constraint keeps phi >= 0 at every step; output interpolation can leave
+    // rounding-level negatives (1e-18 seen).
+    EXPECT_GE(sol.phi_min, -1e-15) << GetParam().name;
     EXPECT_LE(sol.phi_max, 1 + 10 * s.atol) << GetParam().name;
     // Mass stays exact up to how well the difference-quotient Jacobian's columns sum to zero;
     // with fluxes 100x the baseline that rounding reaches ~1e-10 after thousands of steps.
