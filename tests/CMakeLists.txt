@@ -51,3 +51,7 @@ segscale_test(scaling_fit_test engine/analysis/scaling_fit_test.cpp segscale_eng
 segscale_test(profiles_test engine/analysis/profiles_test.cpp segscale_engine)
 segscale_test(dem_job_test server/jobs/dem_job_test.cpp segscale_api)
 segscale_test(segregation_model_test engine/continuum/segregation_model_test.cpp segscale_engine)
+add_executable(continuum_bench bench/continuum_bench.cpp)
+target_link_libraries(continuum_bench PRIVATE segscale_engine)
+target_include_directories(continuum_bench PRIVATE ${PROJECT_SOURCE_DIR})
+set_target_properties(continuum_bench PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})

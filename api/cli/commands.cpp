@@ -119,9 +119,22 @@ int cmd_run(const RunArgs& a, std::ostream& out, std::ostream& err) {
     return kExitInvalid;
   }
   const auto* dem = std::get_if<DemScene>(&*scene);
-  if (!dem) {
-    err << "segscale: running continuum scenes arrives with the continuum solver (issue 5)\n";
+  std::error_code mk;
+  std::filesystem::create_directories(a.out_dir, mk);
+  if (mk) {
+    err << "segscale: cannot create output folder '" << a.out_dir << "': " << mk.message() << "\n";
     return kExitInvalid;
+  }
+  if (!dem) {
+    auto r = server::run_continuum_job(std::get<ContinuumScene>(*scene), nullptr, {});
+    if (!r.is_ok()) {
+      err << "segscale: run failed: " << r.status().message() << "\n";
+      return r.status().code() == Code::kInvalidArgument ? kExitInvalid : kExitRunFailed;
+    }
+    const json summary = api::continuum_summary_json(r.value());
+    std::ofstream(a.out_dir + "/summary.json") << summary.dump(2) << "\n";
+    out << summary.dump(2) << "\n";
+    return kExitOk;
   }
   const auto report = analyse_stability(*dem);
   if (!report.runnable) {
@@ -129,12 +142,6 @@ int cmd_run(const RunArgs& a, std::ostream& out, std::ostream& err) {
     for (const auto& p : report.problems) err << "  " << p << "\n";
     err << "  recommended: \"dt_s\": " << report.dt_recommended_s << " (or \"dt_s\": \"auto\")\n";
     return kExitUnstable;
-  }
-  std::error_code ec;
-  std::filesystem::create_directories(a.out_dir, ec);
-  if (ec) {
-    err << "segscale: cannot create output folder '" << a.out_dir << "': " << ec.message() << "\n";
-    return kExitInvalid;
   }
   using clock = std::chrono::steady_clock;
   const auto t0 = clock::now();

@@ -124,17 +124,47 @@ json dem_summary_json(const server::DemJobResult& r) {
                         "standard error of the mean |w_seg| over the run's checkpoints "
                         "in the analysed band; replicas shrink it as 1/sqrt(runs)"}};
   }
-  if (r.concentration) {
-    const auto& c = *r.concentration;
-    j["concentration"] = {{"t_s", c.t_s},
-                          {"z_m", c.z_m},
-                          {"phi_small", c.phi_small},
-                          {"com_small_m", c.com_small_m},
-                          {"com_large_m", c.com_large_m},
-                          {"interface_m", c.interface_m}};
-  }
+  if (r.concentration) j["concentration"] = concentration_json(*r.concentration);
   j["error"] = err;
   return j;
+}
+
+json concentration_json(const analysis::ConcentrationField& c) {
+  return {{"t_s", c.t_s},
+          {"z_m", c.z_m},
+          {"phi_small", c.phi_small},
+          {"com_small_m", c.com_small_m},
+          {"com_large_m", c.com_large_m},
+          {"interface_m", c.interface_m}};
+}
+
+json continuum_summary_json(const server::ContinuumJobResult& r) {
+  const auto& st = r.solution.stats;
+  double mass = 0;
+  for (double e : r.solution.mass_error) mass = std::max(mass, e);
+  return {
+      {"kind", "continuum"},
+      {"scene", to_json(r.scene)},
+      {"run",
+       {{"wall_s", r.wall_s + r.coarse_wall_s},
+        {"solve_wall_s", r.wall_s},
+        {"threads", 1},
+        {"cells", r.scene.cells},
+        {"steps", st.steps},
+        {"rhs_evals", st.rhs_evals},
+        {"jacobian_evals", st.jac_evals},
+        {"newton_iters", st.newton_iters},
+        {"error_test_fails", st.error_test_fails}}},
+      {"concentration", concentration_json(r.field)},
+      {"mass_balance", {{"max_relative_error", mass}, {"relative_error", r.solution.mass_error}}},
+      {"error",
+       {{"wall_s", r.wall_s + r.coarse_wall_s},
+        {"com_small_err_m", r.com_small_err_m},
+        {"rtol", r.scene.rtol},
+        {"method",
+         "spatial: Richardson estimate |COM(N cells) - COM(N/2 cells)| / 3 (second order); "
+         "temporal: CVODE BDF local error control at rtol/atol"}}},
+  };
 }
 
 json study_json(const analysis::StudyResult& s) {

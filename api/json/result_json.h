@@ -6,6 +6,7 @@
 #include <nlohmann/json.hpp>
 
 #include "engine/analysis/study.h"
+#include "server/jobs/continuum_job.h"
 #include "server/jobs/dem_job.h"
 
 namespace segscale::api {
@@ -13,6 +14,8 @@ namespace segscale::api {
 nlohmann::json dem_summary_json(const server::DemJobResult& r);
 nlohmann::json dem_raw_json(const dem::DemOutputs& raw);
 nlohmann::json study_json(const analysis::StudyResult& s);
+nlohmann::json continuum_summary_json(const server::ContinuumJobResult& r);
+nlohmann::json concentration_json(const analysis::ConcentrationField& c);
 
 // Reads the intruder checkpoints and size ratio back from a dem summary; false if it has none.
 bool intruder_run_from_summary(const nlohmann::json& summary, analysis::IntruderRun& out);
