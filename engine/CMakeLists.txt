@@ -9,6 +9,8 @@ add_library(segscale_engine
   analysis/validity.cpp
   analysis/mixture.cpp
   analysis/study.cpp
+  analysis/background_fit.cpp
+  analysis/compare.cpp
   continuum/segregation_model.cpp
   dem/shear_cell.cpp
   scene/dem_scene.cpp

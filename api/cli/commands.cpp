@@ -11,6 +11,7 @@
 
 #include "api/json/result_json.h"
 #include "api/json/scene_json.h"
+#include "engine/analysis/compare.h"
 #include "engine/scene/presets.h"
 #include "engine/scene/stability.h"
 #include "server/jobs/dem_job.h"
@@ -201,6 +202,135 @@ int cmd_analyse(const std::vector<std::string>& dirs, double tolerance, std::ost
   return kExitOk;
 }
 
+struct CompareArgs {
+  std::string dem_dir;
+  std::string analysis_file;
+  double A1 = 7.75, B1 = 0.19;
+  std::string shear = "dem";
+  double I_lo = 0.01, I_hi = 0.1;
+};
+
+std::optional<json> read_json_file(const std::string& path, std::ostream& err) {
+  std::ifstream in(path);
+  if (!in) {
+    err << "segscale: cannot read '" << path << "'\n";
+    return std::nullopt;
+  }
+  try {
+    return json::parse(in);
+  } catch (const json::parse_error& e) {
+    err << "segscale: '" << path << "' is not valid JSON: " << e.what() << "\n";
+    return std::nullopt;
+  }
+}
+
+analysis::ConcentrationField field_from_json(const json& c) {
+  analysis::ConcentrationField f;
+  auto nums = [](const json& a) {
+    std::vector<double> v;
+    for (const auto& x : a) v.push_back(x.is_number() ? x.get<double>() : NAN);
+    return v;
+  };
+  f.t_s = nums(c["t_s"]);
+  f.z_m = nums(c["z_m"]);
+  for (const auto& row : c["phi_small"]) f.phi_small.push_back(nums(row));
+  analysis::add_diagnostics(f);
+  return f;
+}
+
+int cmd_compare(const CompareArgs& a, std::ostream& out, std::ostream& err) {
+  auto dem = read_json_file(a.dem_dir + "/summary.json", err);
+  if (!dem) return kExitInvalid;
+  if (!dem->contains("concentration") || !dem->contains("scene")) {
+    err << "segscale: '" << a.dem_dir << "' is not a dem mixture run (no concentration section)\n";
+    return kExitInvalid;
+  }
+  if (a.shear != "dem" && a.shear != "paper") {
+    err << "segscale: --shear = '" << a.shear << "' is not one of: dem, paper\n";
+    return kExitInvalid;
+  }
+  double A1 = a.A1, B1 = a.B1;
+  std::string law_source = "given (or the paper's fit)";
+  if (!a.analysis_file.empty()) {
+    auto an = read_json_file(a.analysis_file, err);
+    if (!an) return kExitInvalid;
+    const auto& f = (*an)["fits"]["pressure"];
+    if (!f.contains("A")) {
+      err << "segscale: '" << a.analysis_file << "' has no fitted pressure law (fits.pressure.A)\n";
+      return kExitInvalid;
+    }
+    A1 = f["A"].get<double>(), B1 = f["B"].get<double>();
+    law_source = a.analysis_file;
+  }
+  const auto& sc = (*dem)["scene"];
+  const auto dem_field = field_from_json((*dem)["concentration"]);
+  json cj = {{"kind", "continuum"},
+             {"phibar_s", sc["small_fraction"]},
+             {"small_diameter_m", sc["small_diameter_m"]},
+             {"large_diameter_m", sc["large_diameter_m"]},
+             {"height_m", dem_field.z_m.back() + 0.5 * (dem_field.z_m[1] - dem_field.z_m[0])},
+             {"A1", A1},
+             {"B1", B1},
+             {"p0_pa", sc["p0_pa"]},
+             {"density_kgm3", sc["density_kgm3"]},
+             {"gravity_mps2", sc["gravity_mps2"]},
+             {"t_end_s", dem_field.t_s.back()},
+             {"output_times_s", dem_field.t_s}};
+  if (a.shear == "dem") {
+    const auto& p = (*dem)["profiles"];
+    if (!p.contains("shear_fit")) {
+      err << "segscale: the dem run has no shear-profile fit; use --shear paper\n";
+      return kExitInvalid;
+    }
+    cj["shear_u0_mps"] = p["shear_fit"]["u0_mps"];
+    cj["shear_lambda_m"] = p["shear_fit"]["lambda_m"];
+  }
+  // The DEM's first sample is taken one sampling interval into the shear; the continuum
+  // model starts well mixed at t = 0, so both are compared from that first sample on.
+  auto t = cj["output_times_s"];
+  if (!t.empty() && t[0].get<double>() > 0) {
+    json shifted = json::array();
+    shifted.push_back(0.0);
+    for (const auto& x : t) shifted.push_back(x);
+    cj["output_times_s"] = shifted;
+  }
+  auto parsed = api::parse_scene(cj);
+  if (!parsed.is_ok()) {
+    print_problems(parsed.status(), err);
+    return kExitInvalid;
+  }
+  auto cm = server::run_continuum_job(std::get<ContinuumScene>(parsed.value()), nullptr, {});
+  if (!cm.is_ok()) {
+    err << "segscale: continuum run failed: " << cm.status().message() << "\n";
+    return kExitRunFailed;
+  }
+  auto cm_field = cm.value().field;
+  if (cm_field.t_s.size() == dem_field.t_s.size() + 1) {  // drop the t = 0 we added
+    cm_field.t_s.erase(cm_field.t_s.begin());
+    cm_field.phi_small.erase(cm_field.phi_small.begin());
+    analysis::add_diagnostics(cm_field);
+  }
+  std::vector<double> pz, pI;
+  for (const auto& v : (*dem)["profiles"]["z_m"]) pz.push_back(v.get<double>());
+  for (const auto& v : (*dem)["profiles"]["inertial_number"])
+    pI.push_back(v.is_number() ? v.get<double>() : NAN);
+  const auto c = analysis::compare(dem_field, cm_field, pz, pI, a.I_lo, a.I_hi, 1e-5);
+  json j = {{"kind", "compare"},
+            {"dem_run", a.dem_dir},
+            {"law", {{"A1", A1}, {"B1", B1}, {"source", law_source}}},
+            {"shear_profile", a.shear},
+            {"eps", {{"t_s", c.t_s}, {"eps", c.eps}, {"mean", c.eps_mean}, {"std", c.eps_std}}},
+            {"delta_phi",
+             {{"t_s", dem_field.t_s}, {"z_m", dem_field.z_m}, {"cm_minus_dem", c.delta_phi}}},
+            {"interface_dem_m", c.interface_dem_m},
+            {"interface_cm_m", c.interface_cm_m},
+            {"interface_in_band_fraction", c.interface_in_band_fraction},
+            {"band", {{"I_lo", a.I_lo}, {"I_hi", a.I_hi}}},
+            {"continuum", api::continuum_summary_json(cm.value())}};
+  out << j.dump(2) << "\n";
+  return kExitOk;
+}
+
 int cmd_presets(std::ostream& out) {
   for (const auto& p : dem_presets()) out << p.name << "\t" << p.description << "\n";
   out << "\nscales:\n";
@@ -225,6 +355,17 @@ int run(int argc, const char* const* argv, std::ostream& out, std::ostream& err)
   analyse->add_option("runs", analyse_dirs, "run output folders")->required();
   analyse->add_option("--tolerance", tolerance,
                       "validity tolerance on the binned mean relative error (default 0.3)");
+  CompareArgs cmp;
+  auto* comparec =
+      app.add_subcommand("compare", "continuum model against a finished dem mixture run");
+  comparec->add_option("dem_run", cmp.dem_dir, "the dem run's output folder")->required();
+  comparec->add_option("--analysis", cmp.analysis_file,
+                       "take A1, B1 from an analysis result (segscale analyse output)");
+  comparec->add_option("--A1", cmp.A1, "F(R) = A1 (R-1)^B1 (default 7.75, the paper's)");
+  comparec->add_option("--B1", cmp.B1, "(default 0.19)");
+  comparec->add_option("--shear", cmp.shear, "dem (the run's fitted profile, default) or paper");
+  comparec->add_option("--I-lo", cmp.I_lo, "validity band for the interface (default 0.01)");
+  comparec->add_option("--I-hi", cmp.I_hi, "(default 0.1)");
   auto* runc = app.add_subcommand("run", "run one job in-process and write DIR/summary.json");
   add_scene_options(runc, run_args.scene);
   runc->add_option("--out", run_args.out_dir, "output folder (default segscale-run)");
@@ -248,6 +389,7 @@ int run(int argc, const char* const* argv, std::ostream& out, std::ostream& err)
     if (*presets) return cmd_presets(out);
     if (*runc) return cmd_run(run_args, out, err);
     if (*analyse) return cmd_analyse(analyse_dirs, tolerance, out, err);
+    if (*comparec) return cmd_compare(cmp, out, err);
   } catch (const std::exception& e) {
     err << "segscale: internal error: " << e.what() << "\n";
     return kExitRunFailed;

@@ -75,6 +75,28 @@ json dem_summary_json(const server::DemJobResult& r) {
       {"stability", to_json(r.stability)},
       {"profiles", profile_json(r.profile)},
   };
+  if (r.shear_fit) {
+    const auto& f = *r.shear_fit;
+    j["profiles"]["shear_fit"] = {{"u0_mps", f.u0_mps},
+                                  {"u0_err", f.u0_err},
+                                  {"lambda_m", f.lambda_m},
+                                  {"lambda_err", f.lambda_err},
+                                  {"r_squared", f.r_squared},
+                                  {"bins", f.n},
+                                  {"form", "gammadot = (u0/lambda) exp(z/lambda)"}};
+  }
+  if (r.solids_fraction_fit) {
+    const auto& f = *r.solids_fraction_fit;
+    j["profiles"]["solids_fraction_fit"] = {{"phi_b", f.phi_b},
+                                            {"phi_b_err", f.phi_b_err},
+                                            {"phi_a", f.phi_a},
+                                            {"phi_a_err", f.phi_a_err},
+                                            {"theta_m", f.theta_m},
+                                            {"theta_err", f.theta_err},
+                                            {"r_squared", f.r_squared},
+                                            {"bins", f.n},
+                                            {"form", "Phi = phi_b - phi_a (1 - exp(z/theta))"}};
+  }
   json err = {{"wall_s", wall},
               {"profiles",
                {{"method",

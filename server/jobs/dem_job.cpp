@@ -15,6 +15,23 @@ void analyse_run(DemJobResult& r) {
   // The first 10 % of the shear is the start-up of the flow profile, not steady shear.
   po.skip_s = 0.1 * s.duration_s;
   r.profile = analysis::time_average(r.raw, po);
+  {
+    // Background fits over the bins at least two bins clear of the bottom wall and the lid,
+    // where the wall layers' own structure does not enter.
+    std::vector<double> z, g, phi;
+    const double top = r.raw.samples.empty() ? 0 : r.raw.samples.front().lid_z_m;
+    const double w = r.raw.bin_width_m;
+    for (std::size_t k = 0; k < r.profile.z_m.size(); ++k) {
+      if (r.profile.z_m[k] < 2 * w + s.bulk_diameter_m() || r.profile.z_m[k] > top - 2 * w)
+        continue;
+      z.push_back(r.profile.z_m[k]);
+      g.push_back(r.profile.shear_rate_per_s[k]);
+      phi.push_back(r.profile.solids_fraction[k]);
+    }
+    if (auto f = analysis::fit_shear_profile(z, g); f.is_ok()) r.shear_fit = f.value();
+    if (auto f = analysis::fit_solids_fraction(z, phi); f.is_ok())
+      r.solids_fraction_fit = f.value();
+  }
   if (s.intruder != Intruder::kNone) {
     std::vector<double> t, z;
     for (const auto& p : r.raw.intruder) t.push_back(p.t_s), z.push_back(p.z_m);

@@ -5,6 +5,7 @@
 
 #include <optional>
 
+#include "engine/analysis/background_fit.h"
 #include "engine/analysis/checkpoints.h"
 #include "engine/analysis/mixture.h"
 #include "engine/analysis/profiles.h"
@@ -18,6 +19,8 @@ struct DemJobResult {
   StabilityReport stability;
   dem::DemOutputs raw;
   analysis::Profile profile;
+  std::optional<analysis::ShearFit> shear_fit;  // over the bins away from the walls
+  std::optional<analysis::SolidsFractionFit> solids_fraction_fit;
   std::optional<std::vector<analysis::Checkpoint>> checkpoints;  // intruder scenes
   std::optional<analysis::ConcentrationField> concentration;     // mixtures
   std::size_t particles = 0;

@@ -80,3 +80,36 @@ TEST(CliPresets, ListsAllThirteen) {
 
 }  // namespace
 }  // namespace segscale::cli
+
+namespace segscale::cli {
+namespace {
+
+TEST(CliRunAnalyseCompare, ContinuumRunAndDemMixtureComparison) {
+  const std::string dir = ::testing::TempDir() + "cli_cm";
+  const auto scene = temp_file(R"({"kind":"continuum","phibar_s":0.25,"output_times_s":[0,5,10]})");
+  const auto o = run_cli({"run", scene.c_str(), "--out", dir.c_str()});
+  ASSERT_EQ(o.rc, kExitOk) << o.err;
+  const auto j = nlohmann::json::parse(o.out);
+  EXPECT_EQ(j["concentration"]["t_s"].size(), 3u);
+  EXPECT_LT(j["mass_balance"]["max_relative_error"].get<double>(), 1e-12);
+  EXPECT_TRUE(j["error"]["com_small_err_m"][2].get<double>() >= 0);
+
+  const std::string mix = ::testing::TempDir() + "cli_m2";
+  const auto m2 =
+      temp_file(R"({"kind":"dem","preset":"M2","scale":"quick","overrides":{"length_m":0.01,
+      "width_m":0.01,"height_m":0.02,"settle_s":0.1,"duration_s":0.05,"sample_every_s":0.01}})");
+  ASSERT_EQ(run_cli({"run", m2.c_str(), "--out", mix.c_str(), "--threads", "2"}).rc, kExitOk);
+  const auto c = run_cli({"compare", mix.c_str(), "--shear", "paper"});
+  ASSERT_EQ(c.rc, kExitOk) << c.err;
+  const auto cj = nlohmann::json::parse(c.out);
+  EXPECT_EQ(cj["kind"], "compare");
+  EXPECT_TRUE(cj.contains("eps"));
+  EXPECT_EQ(cj["interface_dem_m"].size(), cj["interface_cm_m"].size());
+  EXPECT_EQ(run_cli({"compare", mix.c_str(), "--shear", "magic"}).rc, kExitInvalid);
+  EXPECT_EQ(run_cli({"compare", "/nonexistent"}).rc, kExitInvalid);
+  // A mixture run is not an intruder run.
+  EXPECT_EQ(run_cli({"analyse", mix.c_str()}).rc, kExitInvalid);
+}
+
+}  // namespace
+}  // namespace segscale::cli

@@ -7,6 +7,7 @@
 #include <cmath>
 
 #include "engine/analysis/checkpoints.h"
+#include "engine/analysis/compare.h"
 #include "engine/analysis/mixture.h"
 
 namespace segscale::analysis {
@@ -76,6 +77,30 @@ TEST(Mixture, CentreOfMassAndInterface) {
   f.phi_small = {phi};
   add_diagnostics(f);
   EXPECT_DOUBLE_EQ(f.com_large_m[0], 3.5);
+}
+
+}  // namespace
+}  // namespace segscale::analysis
+
+namespace segscale::analysis {
+namespace {
+
+TEST(Compare, ErrorOfTheDisplacementAndTheBandFraction) {
+  ConcentrationField dem, cm;
+  dem.z_m = cm.z_m = {0.0015, 0.0045, 0.0075};
+  dem.t_s = cm.t_s = {0, 1, 2};
+  dem.phi_small = {{0.5, 0.5, 0.5}, {0.6, 0.5, 0.4}, {0.8, 0.5, 0.2}};
+  cm.phi_small = {{0.5, 0.5, 0.5}, {0.55, 0.5, 0.45}, {0.7, 0.5, 0.3}};
+  add_diagnostics(dem);
+  add_diagnostics(cm);
+  // dz_DEM = -0.4 and -1.2 mm; dz_CM = -0.2 and -0.8 mm: eps = 0.5 and 1/3.
+  const auto c = compare(dem, cm, {0.0, 0.01}, {0.02, 0.02}, 0.01, 0.1, 1e-6);
+  ASSERT_EQ(c.eps.size(), 2u);
+  EXPECT_NEAR(c.eps[0], 0.5, 1e-9);
+  EXPECT_NEAR(c.eps[1], 1.0 / 3.0, 1e-9);
+  EXPECT_NEAR(c.eps_mean, (0.5 + 1.0 / 3.0) / 2, 1e-9);
+  EXPECT_NEAR(c.delta_phi[2][0], -0.1, 1e-12);
+  EXPECT_DOUBLE_EQ(c.interface_in_band_fraction, 1.0);
 }
 
 }  // namespace
