@@ -97,7 +97,7 @@ TEST(CliRunAnalyseCompare, ContinuumRunAndDemMixtureComparison) {
   const std::string mix = ::testing::TempDir() + "cli_m2";
   const auto m2 =
       temp_file(R"({"kind":"dem","preset":"M2","scale":"quick","overrides":{"length_m":0.01,
-      "width_m":0.01,"height_m":0.02,"settle_s":0.1,"duration_s":0.05,"sample_every_s":0.01}})");
+      "width_m":0.01,"height_m":0.03,"settle_s":0.1,"duration_s":0.05,"sample_every_s":0.01}})");
   ASSERT_EQ(run_cli({"run", m2.c_str(), "--out", mix.c_str(), "--threads", "2"}).rc, kExitOk);
   const auto c = run_cli({"compare", mix.c_str(), "--shear", "paper"});
   ASSERT_EQ(c.rc, kExitOk) << c.err;
