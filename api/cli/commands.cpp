@@ -100,8 +100,8 @@ int cmd_check(const SceneArgs& a, std::ostream& out, std::ostream& err) {
     }
     return kExitOk;
   }
-  const auto& cont = std::get<ContinuumScene>(*scene);
-  out << json{{"runnable", true}, {"kind", "continuum"}, {"scene", api::to_json(cont)}}.dump(2)
+  const json canonical = api::to_json(*scene);
+  out << json{{"runnable", true}, {"kind", canonical["kind"]}, {"scene", canonical}}.dump(2)
       << "\n";
   return kExitOk;
 }
@@ -111,6 +111,9 @@ struct RunArgs {
   std::string out_dir = "segscale-run";
   int threads = 1;
 };
+
+int cmd_analyse(const api::AnalysisRequest& req, std::ostream& out, std::ostream& err);
+int cmd_compare(const api::CompareRequest& a, std::ostream& out, std::ostream& err);
 
 int cmd_run(const RunArgs& a, std::ostream& out, std::ostream& err) {
   auto scene = load_scene(a.scene, err);
@@ -125,6 +128,20 @@ int cmd_run(const RunArgs& a, std::ostream& out, std::ostream& err) {
   if (mk) {
     err << "segscale: cannot create output folder '" << a.out_dir << "': " << mk.message() << "\n";
     return kExitInvalid;
+  }
+  if (const auto* req = std::get_if<api::AnalysisRequest>(&*scene)) {
+    std::ostringstream text;
+    const int rc = cmd_analyse(*req, text, err);
+    if (rc == kExitOk) std::ofstream(a.out_dir + "/summary.json") << text.str();
+    out << text.str();
+    return rc;
+  }
+  if (const auto* req = std::get_if<api::CompareRequest>(&*scene)) {
+    std::ostringstream text;
+    const int rc = cmd_compare(*req, text, err);
+    if (rc == kExitOk) std::ofstream(a.out_dir + "/summary.json") << text.str();
+    out << text.str();
+    return rc;
   }
   if (!dem) {
     auto r = server::run_continuum_job(std::get<ContinuumScene>(*scene), nullptr, {});
@@ -169,10 +186,9 @@ int cmd_run(const RunArgs& a, std::ostream& out, std::ostream& err) {
   return kExitOk;
 }
 
-int cmd_analyse(const std::vector<std::string>& dirs, double tolerance, std::ostream& out,
-                std::ostream& err) {
+int cmd_analyse(const api::AnalysisRequest& req, std::ostream& out, std::ostream& err) {
   std::vector<analysis::IntruderRun> runs;
-  for (const auto& d : dirs) {
+  for (const auto& d : req.jobs) {
     std::ifstream in(d + "/summary.json");
     if (!in) {
       err << "segscale: no summary.json in '" << d << "'\n";
@@ -192,23 +208,21 @@ int cmd_analyse(const std::vector<std::string>& dirs, double tolerance, std::ost
     }
     runs.push_back(std::move(r));
   }
-  if (!(tolerance > 0 && tolerance < 10)) {
-    err << "segscale: --tolerance = " << tolerance << " must be in (0, 10)\n";
-    return kExitInvalid;
-  }
   analysis::ValidityOptions opt;
-  opt.tolerance = tolerance;
-  out << api::study_json(analysis::analyse_study(runs, opt)).dump(2) << "\n";
+  opt.tolerance = req.tolerance;
+  opt.min_samples = req.min_samples;
+  json result = api::study_json(analysis::analyse_study(runs, opt));
+  result["jobs"] = req.jobs;
+  // The background flow over all the runs: the ensemble average of their time averages.
+  std::vector<analysis::Profile> profiles;
+  for (const auto& d : req.jobs) {
+    std::ifstream in(d + "/summary.json");
+    profiles.push_back(api::profile_from_summary(json::parse(in)));
+  }
+  result["profiles"] = api::profile_json(analysis::ensemble_average(profiles));
+  out << result.dump(2) << "\n";
   return kExitOk;
 }
-
-struct CompareArgs {
-  std::string dem_dir;
-  std::string analysis_file;
-  double A1 = 7.75, B1 = 0.19;
-  std::string shear = "dem";
-  double I_lo = 0.01, I_hi = 0.1;
-};
 
 std::optional<json> read_json_file(const std::string& path, std::ostream& err) {
   std::ifstream in(path);
@@ -238,29 +252,26 @@ analysis::ConcentrationField field_from_json(const json& c) {
   return f;
 }
 
-int cmd_compare(const CompareArgs& a, std::ostream& out, std::ostream& err) {
-  auto dem = read_json_file(a.dem_dir + "/summary.json", err);
+int cmd_compare(const api::CompareRequest& a, std::ostream& out, std::ostream& err) {
+  auto dem = read_json_file(a.dem_job + "/summary.json", err);
   if (!dem) return kExitInvalid;
   if (!dem->contains("concentration") || !dem->contains("scene")) {
-    err << "segscale: '" << a.dem_dir << "' is not a dem mixture run (no concentration section)\n";
-    return kExitInvalid;
-  }
-  if (a.shear != "dem" && a.shear != "paper") {
-    err << "segscale: --shear = '" << a.shear << "' is not one of: dem, paper\n";
+    err << "segscale: '" << a.dem_job << "' is not a dem mixture run (no concentration section)\n";
     return kExitInvalid;
   }
   double A1 = a.A1, B1 = a.B1;
   std::string law_source = "given (or the paper's fit)";
-  if (!a.analysis_file.empty()) {
-    auto an = read_json_file(a.analysis_file, err);
+  if (!a.analysis_job.empty()) {
+    // An analysis job's folder holds its summary.json (segscale run on an analysis scene).
+    auto an = read_json_file(a.analysis_job + "/summary.json", err);
     if (!an) return kExitInvalid;
     const auto& f = (*an)["fits"]["pressure"];
     if (!f.contains("A")) {
-      err << "segscale: '" << a.analysis_file << "' has no fitted pressure law (fits.pressure.A)\n";
+      err << "segscale: '" << a.analysis_job << "' has no fitted pressure law (fits.pressure.A)\n";
       return kExitInvalid;
     }
     A1 = f["A"].get<double>(), B1 = f["B"].get<double>();
-    law_source = a.analysis_file;
+    law_source = a.analysis_job;
   }
   const auto& sc = (*dem)["scene"];
   const auto dem_field = field_from_json((*dem)["concentration"]);
@@ -316,7 +327,7 @@ int cmd_compare(const CompareArgs& a, std::ostream& out, std::ostream& err) {
     pI.push_back(v.is_number() ? v.get<double>() : NAN);
   const auto c = analysis::compare(dem_field, cm_field, pz, pI, a.I_lo, a.I_hi, 1e-5);
   json j = {{"kind", "compare"},
-            {"dem_run", a.dem_dir},
+            {"dem_job", a.dem_job},
             {"law", {{"A1", A1}, {"B1", B1}, {"source", law_source}}},
             {"shear_profile", a.shear},
             {"eps", {{"t_s", c.t_s}, {"eps", c.eps}, {"mean", c.eps_mean}, {"std", c.eps_std}}},
@@ -348,19 +359,20 @@ int run(int argc, const char* const* argv, std::ostream& out, std::ostream& err)
   add_scene_options(check, check_args);
   auto* presets = app.add_subcommand("presets", "list preset names and scales");
   RunArgs run_args;
-  std::vector<std::string> analyse_dirs;
-  double tolerance = 0.3;
+  api::AnalysisRequest areq;
   auto* analyse = app.add_subcommand(
       "analyse", "fit the scaling laws over finished intruder runs (their --out folders)");
-  analyse->add_option("runs", analyse_dirs, "run output folders")->required();
-  analyse->add_option("--tolerance", tolerance,
+  analyse->add_option("runs", areq.jobs, "run output folders")->required();
+  analyse->add_option("--tolerance", areq.tolerance,
                       "validity tolerance on the binned mean relative error (default 0.3)");
-  CompareArgs cmp;
+  analyse->add_option("--min-samples", areq.min_samples, "samples an I bin needs (default 5)");
+  api::CompareRequest cmp;
   auto* comparec =
       app.add_subcommand("compare", "continuum model against a finished dem mixture run");
-  comparec->add_option("dem_run", cmp.dem_dir, "the dem run's output folder")->required();
-  comparec->add_option("--analysis", cmp.analysis_file,
-                       "take A1, B1 from an analysis result (segscale analyse output)");
+  comparec->add_option("dem_run", cmp.dem_job, "the dem run's output folder")->required();
+  comparec->add_option(
+      "--analysis", cmp.analysis_job,
+      "take A1, B1 from an analysis run's folder (segscale run on an analysis scene)");
   comparec->add_option("--A1", cmp.A1, "F(R) = A1 (R-1)^B1 (default 7.75, the paper's)");
   comparec->add_option("--B1", cmp.B1, "(default 0.19)");
   comparec->add_option("--shear", cmp.shear, "dem (the run's fitted profile, default) or paper");
@@ -388,8 +400,17 @@ int run(int argc, const char* const* argv, std::ostream& out, std::ostream& err)
     if (*check) return cmd_check(check_args, out, err);
     if (*presets) return cmd_presets(out);
     if (*runc) return cmd_run(run_args, out, err);
-    if (*analyse) return cmd_analyse(analyse_dirs, tolerance, out, err);
-    if (*comparec) return cmd_compare(cmp, out, err);
+    // The verbs go through the same validation as a submitted scene.
+    if (*analyse) {
+      auto r = api::parse_scene(api::to_json(areq));
+      if (!r.is_ok()) return print_problems(r.status(), err), kExitInvalid;
+      return cmd_analyse(std::get<api::AnalysisRequest>(r.value()), out, err);
+    }
+    if (*comparec) {
+      auto r = api::parse_scene(api::to_json(cmp));
+      if (!r.is_ok()) return print_problems(r.status(), err), kExitInvalid;
+      return cmd_compare(std::get<api::CompareRequest>(r.value()), out, err);
+    }
   } catch (const std::exception& e) {
     err << "segscale: internal error: " << e.what() << "\n";
     return kExitRunFailed;

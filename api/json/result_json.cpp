@@ -5,8 +5,6 @@
 #include "api/json/scene_json.h"
 
 namespace segscale::api {
-namespace {
-
 using nlohmann::json;
 
 json profile_json(const analysis::Profile& p) {
@@ -27,7 +25,28 @@ json profile_json(const analysis::Profile& p) {
           {"runs", p.runs}};
 }
 
-}  // namespace
+analysis::Profile profile_from_summary(const json& j) {
+  analysis::Profile p;
+  if (!j.contains("profiles")) return p;
+  const auto& q = j["profiles"];
+  auto nums = [&](const char* k) {
+    std::vector<double> v;
+    if (q.contains(k)) {
+      for (const auto& x : q[k]) v.push_back(x.is_number() ? x.get<double>() : NAN);
+    }
+    return v;
+  };
+  p.z_m = nums("z_m");
+  p.vx_mps = nums("vx_mps");
+  p.shear_rate_per_s = nums("shear_rate_per_s");
+  p.pressure_pa = nums("pressure_pa");
+  p.shear_stress_pa = nums("shear_stress_pa");
+  p.solids_fraction = nums("solids_fraction");
+  p.inertial_number = nums("inertial_number");
+  p.dbar_m.assign(p.z_m.size(), NAN);
+  p.samples = q.value("samples", 0);
+  return p;
+}
 
 json dem_raw_json(const dem::DemOutputs& o) {
   json samples = json::array();

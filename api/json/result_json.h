@@ -14,6 +14,9 @@ namespace segscale::api {
 nlohmann::json dem_summary_json(const server::DemJobResult& r);
 nlohmann::json dem_raw_json(const dem::DemOutputs& raw);
 nlohmann::json study_json(const analysis::StudyResult& s);
+nlohmann::json profile_json(const analysis::Profile& p);
+// The time-averaged profile a dem summary carries (NaN where it has null).
+analysis::Profile profile_from_summary(const nlohmann::json& summary);
 nlohmann::json continuum_summary_json(const server::ContinuumJobResult& r);
 nlohmann::json concentration_json(const analysis::ConcentrationField& c);
 

@@ -6,6 +6,7 @@
 #include <optional>
 
 #include "engine/scene/presets.h"
+#include "engine/scene/range_check.h"
 
 namespace segscale::api {
 namespace {
@@ -362,6 +363,81 @@ json optional_number(const std::optional<double>& x) {
   return x ? json(*x) : json(nullptr);
 }
 
+Result<Scene> parse_analysis(const json& j) {
+  std::vector<Problem> problems;
+  ShapeChecker shape(problems);
+  AnalysisRequest r;
+  bool has_jobs = false;
+  for (const auto& [k, v] : j.items()) {
+    if (k == "kind") continue;
+    if (k == "jobs") {
+      has_jobs = true;
+      if (!v.is_array() || v.empty()) {
+        shape.wrong(k, v, "a non-empty array of job ids");
+        continue;
+      }
+      for (std::size_t i = 0; i < v.size(); ++i) {
+        if (v[i].is_string() && !v[i].get<std::string>().empty()) {
+          r.jobs.push_back(v[i].get<std::string>());
+        } else {
+          shape.wrong("jobs[" + std::to_string(i) + "]", v[i], "a job id (string)");
+        }
+      }
+    } else if (k == "tolerance") {
+      if (auto x = shape.number(v, k)) {
+        r.tolerance = *x;
+        RangeChecker(problems).check(k, *x, 0, Bound::kOpen, 10, Bound::kOpen);
+      }
+    } else if (k == "min_samples") {
+      if (auto x = shape.integer(v, k, 1)) r.min_samples = int(std::min<std::int64_t>(*x, 1 << 20));
+    } else {
+      shape.unknown(k, "an analysis takes jobs, tolerance, min_samples");
+    }
+  }
+  if (!has_jobs)
+    problems.push_back({"jobs", "", "a non-empty array of job ids", "jobs is required"});
+  if (!problems.empty()) return Status::invalid(std::move(problems));
+  return Scene{r};
+}
+
+Result<Scene> parse_compare(const json& j) {
+  std::vector<Problem> problems;
+  ShapeChecker shape(problems);
+  CompareRequest r;
+  for (const auto& [k, v] : j.items()) {
+    if (k == "kind") continue;
+    if (k == "dem_job" || k == "analysis_job") {
+      if (!v.is_string() || v.get<std::string>().empty()) {
+        shape.wrong(k, v, "a job id (string)");
+      } else {
+        (k == "dem_job" ? r.dem_job : r.analysis_job) = v.get<std::string>();
+      }
+    } else if (k == "A1" || k == "B1" || k == "I_lo" || k == "I_hi") {
+      if (auto x = shape.number(v, k)) {
+        (k == "A1" ? r.A1 : k == "B1" ? r.B1 : k == "I_lo" ? r.I_lo : r.I_hi) = *x;
+      }
+    } else if (k == "shear") {
+      if (auto x = shape.one_of(v, k, {"dem", "paper"})) r.shear = *x;
+    } else {
+      shape.unknown(k, "a comparison takes dem_job, analysis_job, A1, B1, shear, I_lo, I_hi");
+    }
+  }
+  if (!j.contains("dem_job"))
+    problems.push_back({"dem_job", "", "a job id", "dem_job is required"});
+  if (!problems.empty()) return Status::invalid(std::move(problems));
+  RangeChecker c(problems);
+  c.non_negative("A1", r.A1, 1e6, "");
+  c.check("B1", r.B1, -10, Bound::kClosed, 10, Bound::kClosed);
+  c.positive("I_lo", r.I_lo, 10, "");
+  c.positive("I_hi", r.I_hi, 10, "");
+  if (problems.empty() && r.I_hi <= r.I_lo) {
+    c.fail("I_hi", r.I_hi, "> I_lo = " + format_number(r.I_lo),
+           "the validity band must not be empty");
+  }
+  if (!problems.empty()) return Status::invalid(std::move(problems));
+  return Scene{r};
+}
+
 }  // namespace
 
 const std::vector<std::string>& dem_field_names() {
@@ -386,8 +462,11 @@ Result<Scene> parse_scene(const json& j) {
   }
   if (*kind == "dem") return parse_dem(j);
   if (*kind == "continuum") return parse_continuum(j);
-  return Status::invalid({{"kind", shown(*kind), "dem, continuum",
-                           "kind = " + shown(*kind) + " is not one of: dem, continuum"}});
+  if (*kind == "analysis") return parse_analysis(j);
+  if (*kind == "compare") return parse_compare(j);
+  return Status::invalid(
+      {{"kind", shown(*kind), "dem, continuum, analysis, compare",
+        "kind = " + shown(*kind) + " is not one of: dem, continuum, analysis, compare"}});
 }
 
 Result<Scene> parse_scene_text(const std::string& text) {
@@ -426,6 +505,20 @@ json to_json(const ContinuumScene& s) {
   for (const auto& f : kContinuumDoubles) j[f.name] = s.*f.member;
   j["cells"] = s.cells;
   j["output_times_s"] = s.effective_output_times();
+  return j;
+}
+
+json to_json(const AnalysisRequest& r) {
+  return {{"kind", "analysis"},
+          {"jobs", r.jobs},
+          {"tolerance", r.tolerance},
+          {"min_samples", r.min_samples}};
+}
+
+json to_json(const CompareRequest& r) {
+  json j = {{"kind", "compare"}, {"dem_job", r.dem_job}, {"A1", r.A1},    {"B1", r.B1},
+            {"shear", r.shear},  {"I_lo", r.I_lo},       {"I_hi", r.I_hi}};
+  if (!r.analysis_job.empty()) j["analysis_job"] = r.analysis_job;
   return j;
 }
 

@@ -15,7 +15,23 @@
 
 namespace segscale::api {
 
-using Scene = std::variant<DemScene, ContinuumScene>;
+// Job kinds that work on other jobs' results rather than simulate (INTERFACE.md "Scenes").
+// Job references are job ids for the daemon; `segscale run` reads them as run folders.
+struct AnalysisRequest {
+  std::vector<std::string> jobs;  // finished intruder dem jobs
+  double tolerance = 0.3;         // |binned mean relative error| allowed inside the I-range
+  int min_samples = 5;            // per I bin
+};
+
+struct CompareRequest {
+  std::string dem_job;          // a finished dem mixture job
+  std::string analysis_job;     // optional: take A1, B1 from its pressure-law fit
+  double A1 = 7.75, B1 = 0.19;  // used when no analysis_job is given (the paper's fit)
+  std::string shear = "dem";    // "dem": the dem job's fitted shear profile; "paper"
+  double I_lo = 0.01, I_hi = 0.1;
+};
+
+using Scene = std::variant<DemScene, ContinuumScene, AnalysisRequest, CompareRequest>;
 
 // Parses and validates any scene kind. Invalid input: kInvalidArgument with every problem.
 Result<Scene> parse_scene(const nlohmann::json& j);
@@ -24,6 +40,8 @@ Result<Scene> parse_scene_text(const std::string& text);
 
 nlohmann::json to_json(const DemScene& scene);
 nlohmann::json to_json(const ContinuumScene& scene);
+nlohmann::json to_json(const AnalysisRequest& request);
+nlohmann::json to_json(const CompareRequest& request);
 nlohmann::json to_json(const Scene& scene);
 nlohmann::json to_json(const StabilityReport& report);
 

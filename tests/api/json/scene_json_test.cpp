@@ -147,3 +147,34 @@ TEST(SceneJson, StabilityReportHasTheInterfaceFields) {
 
 }  // namespace
 }  // namespace segscale::api
+
+namespace segscale::api {
+namespace {
+
+TEST(SceneJson, AnalysisAndCompareRequests) {
+  auto a = parse_scene(
+      nlohmann::json::parse(R"({"kind":"analysis","jobs":["j1","j2"],"tolerance":0.2})"));
+  ASSERT_TRUE(a.is_ok()) << a.status().message();
+  EXPECT_EQ(std::get<AnalysisRequest>(a.value()).jobs.size(), 2u);
+  EXPECT_EQ(to_json(a.value())["tolerance"], 0.2);
+  EXPECT_EQ(first_field(nlohmann::json::parse(R"({"kind":"analysis","jobs":[]})")), "jobs");
+  EXPECT_EQ(first_field(nlohmann::json::parse(R"({"kind":"analysis","jobs":["a",3]})")), "jobs[1]");
+  EXPECT_EQ(
+      first_field(nlohmann::json::parse(R"({"kind":"analysis","jobs":["a"],"tolerance":-1})")),
+      "tolerance");
+  EXPECT_EQ(first_field(nlohmann::json::parse(R"({"kind":"analysis","job":["a"]})")), "job");
+
+  auto c =
+      parse_scene(nlohmann::json::parse(R"({"kind":"compare","dem_job":"m2","shear":"paper"})"));
+  ASSERT_TRUE(c.is_ok()) << c.status().message();
+  EXPECT_EQ(std::get<CompareRequest>(c.value()).A1, 7.75);
+  EXPECT_EQ(first_field(nlohmann::json::parse(R"({"kind":"compare"})")), "dem_job");
+  EXPECT_EQ(first_field(nlohmann::json::parse(R"({"kind":"compare","dem_job":"m","shear":"x"})")),
+            "shear");
+  EXPECT_EQ(first_field(
+                nlohmann::json::parse(R"({"kind":"compare","dem_job":"m","I_lo":0.2,"I_hi":0.1})")),
+            "I_hi");
+}
+
+}  // namespace
+}  // namespace segscale::api
