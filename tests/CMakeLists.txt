@@ -1,5 +1,6 @@
 # Tests mirror the source tree: tests/engine/scene/stability_test.cpp tests engine/scene/stability.
 find_package(GTest REQUIRED)
+find_package(SQLite3 REQUIRED)
 include(GoogleTest)
 
 function(segscale_test name source)
@@ -61,3 +62,6 @@ add_executable(dem_error_bench bench/dem_error_bench.cpp)
 target_link_libraries(dem_error_bench PRIVATE segscale_engine)
 target_include_directories(dem_error_bench PRIVATE ${PROJECT_SOURCE_DIR})
 set_target_properties(dem_error_bench PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})
+segscale_test(catalog_test storage/catalog_test.cpp segscale_storage SQLite::SQLite3)
+segscale_test(h5_document_test storage/h5_document_test.cpp segscale_storage)
+segscale_test(snapshot_file_test storage/snapshot_file_test.cpp segscale_storage)
