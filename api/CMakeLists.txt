@@ -2,6 +2,7 @@
 add_library(segscale_api
   json/scene_json.cpp
   json/result_json.cpp
+  json/result_h5.cpp
   cli/commands.cpp
 )
 target_link_libraries(segscale_api PUBLIC segscale_server segscale_engine nlohmann_json::nlohmann_json

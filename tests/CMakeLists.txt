@@ -65,3 +65,4 @@ set_target_properties(dem_error_bench PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAK
 segscale_test(catalog_test storage/catalog_test.cpp segscale_storage SQLite::SQLite3)
 segscale_test(h5_document_test storage/h5_document_test.cpp segscale_storage)
 segscale_test(snapshot_file_test storage/snapshot_file_test.cpp segscale_storage)
+segscale_test(result_h5_test api/json/result_h5_test.cpp segscale_api)

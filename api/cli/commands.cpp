@@ -9,12 +9,18 @@
 #include <filesystem>
 #include <iomanip>
 
+#include <set>
+
+#include "api/json/result_h5.h"
 #include "api/json/result_json.h"
 #include "api/json/scene_json.h"
 #include "engine/analysis/compare.h"
 #include "engine/scene/presets.h"
 #include "engine/scene/stability.h"
 #include "server/jobs/dem_job.h"
+#include "storage/catalog.h"
+#include "storage/h5_document.h"
+#include "storage/snapshot_file.h"
 
 namespace segscale::cli {
 namespace {
@@ -110,7 +116,20 @@ struct RunArgs {
   SceneArgs scene;
   std::string out_dir = "segscale-run";
   int threads = 1;
+  bool resume = false;
 };
+
+// Writes DIR/summary.json and DIR/result.h5 (the same content, self-described).
+int write_outputs(const std::string& dir, const json& summary, const json* raw, std::ostream& err) {
+  std::ofstream(dir + "/summary.json") << summary.dump(2) << "\n";
+  if (raw) std::ofstream(dir + "/raw.json") << raw->dump() << "\n";
+  if (auto st = storage::write_document(dir + "/result.h5", api::summary_document(summary, raw));
+      !st.is_ok()) {
+    err << "segscale: " << st.message() << "\n";
+    return kExitRunFailed;
+  }
+  return kExitOk;
+}
 
 int cmd_analyse(const api::AnalysisRequest& req, std::ostream& out, std::ostream& err);
 int cmd_compare(const api::CompareRequest& a, std::ostream& out, std::ostream& err);
@@ -132,14 +151,20 @@ int cmd_run(const RunArgs& a, std::ostream& out, std::ostream& err) {
   if (const auto* req = std::get_if<api::AnalysisRequest>(&*scene)) {
     std::ostringstream text;
     const int rc = cmd_analyse(*req, text, err);
-    if (rc == kExitOk) std::ofstream(a.out_dir + "/summary.json") << text.str();
+    if (rc == kExitOk) {
+      if (int w = write_outputs(a.out_dir, json::parse(text.str()), nullptr, err); w != kExitOk)
+        return w;
+    }
     out << text.str();
     return rc;
   }
   if (const auto* req = std::get_if<api::CompareRequest>(&*scene)) {
     std::ostringstream text;
     const int rc = cmd_compare(*req, text, err);
-    if (rc == kExitOk) std::ofstream(a.out_dir + "/summary.json") << text.str();
+    if (rc == kExitOk) {
+      if (int w = write_outputs(a.out_dir, json::parse(text.str()), nullptr, err); w != kExitOk)
+        return w;
+    }
     out << text.str();
     return rc;
   }
@@ -150,7 +175,7 @@ int cmd_run(const RunArgs& a, std::ostream& out, std::ostream& err) {
       return r.status().code() == Code::kInvalidArgument ? kExitInvalid : kExitRunFailed;
     }
     const json summary = api::continuum_summary_json(r.value());
-    std::ofstream(a.out_dir + "/summary.json") << summary.dump(2) << "\n";
+    if (int rc = write_outputs(a.out_dir, summary, nullptr, err); rc != kExitOk) return rc;
     out << summary.dump(2) << "\n";
     return kExitOk;
   }
@@ -174,14 +199,39 @@ int cmd_run(const RunArgs& a, std::ostream& out, std::ostream& err) {
         << (e.fraction > 0 ? el * (1 - e.fraction) / e.fraction : 0.0) << " s\n"
         << std::defaultfloat;
   };
-  auto result = server::run_dem_job(*dem, a.threads, nullptr, progress);
+  // Crash safety: a snapshot every 5 % of the shear; --resume continues from it. The tag ties a
+  // snapshot to the exact scene and thread count (both decide the trajectory's bits).
+  const std::string snap_path = a.out_dir + "/snapshot.bin";
+  const std::string tag =
+      storage::sha256_hex(api::to_json(*dem).dump() + "|threads=" + std::to_string(a.threads));
+  server::DemJobOptions opts;
+  const long long steps = std::llround(dem->duration_s / with_resolved_dt(*dem).dt_s);
+  opts.snapshot_every_steps = std::max(1000LL, steps / 20);
+  opts.save_snapshot = [&](const dem::ShearCellState& st) {
+    return storage::write_snapshot(snap_path, st, tag);
+  };
+  std::optional<dem::ShearCellState> resumed;
+  if (a.resume) {
+    auto st = storage::read_snapshot(snap_path, tag);
+    if (st.is_ok()) {
+      resumed = std::move(st).value();
+      opts.resume = &*resumed;
+      err << "segscale: resuming from " << snap_path << " at shear step " << resumed->phase_step
+          << "\n";
+    } else if (st.status().code() != Code::kNotFound) {
+      err << "segscale: cannot resume: " << st.status().message() << "\n";
+      return kExitInvalid;
+    }
+  }
+  auto result = server::run_dem_job(*dem, a.threads, nullptr, progress, opts);
   if (!result.is_ok()) {
     err << "segscale: run failed: " << result.status().message() << "\n";
     return result.status().code() == Code::kUnstable ? kExitUnstable : kExitRunFailed;
   }
   const json summary = api::dem_summary_json(result.value());
-  std::ofstream(a.out_dir + "/raw.json") << api::dem_raw_json(result.value().raw).dump() << "\n";
-  std::ofstream(a.out_dir + "/summary.json") << summary.dump(2) << "\n";
+  const json raw = api::dem_raw_json(result.value().raw);
+  if (int rc = write_outputs(a.out_dir, summary, &raw, err); rc != kExitOk) return rc;
+  std::filesystem::remove(snap_path);
   out << summary.dump(2) << "\n";
   return kExitOk;
 }
@@ -342,6 +392,30 @@ int cmd_compare(const api::CompareRequest& a, std::ostream& out, std::ostream& e
   return kExitOk;
 }
 
+int cmd_export(const std::string& file, const std::string& section, const std::string& out_file,
+               std::ostream& out, std::ostream& err) {
+  auto doc = storage::read_document(file);
+  if (!doc.is_ok()) {
+    err << "segscale: " << doc.status().message() << "\n";
+    return kExitInvalid;
+  }
+  std::ostringstream csv;
+  if (auto st = storage::export_csv(doc.value(), section, csv); !st.is_ok()) {
+    err << "segscale: " << st.message() << "; groups in the file:";
+    std::set<std::string> groups;
+    for (const auto& d : doc.value().datasets) groups.insert(d.path.substr(0, d.path.rfind('/')));
+    for (const auto& g : groups) err << " " << g;
+    err << "\n";
+    return kExitInvalid;
+  }
+  if (out_file.empty()) {
+    out << csv.str();
+  } else {
+    std::ofstream(out_file) << csv.str();
+  }
+  return kExitOk;
+}
+
 int cmd_presets(std::ostream& out) {
   for (const auto& p : dem_presets()) out << p.name << "\t" << p.description << "\n";
   out << "\nscales:\n";
@@ -382,6 +456,13 @@ int run(int argc, const char* const* argv, std::ostream& out, std::ostream& err)
   add_scene_options(runc, run_args.scene);
   runc->add_option("--out", run_args.out_dir, "output folder (default segscale-run)");
   runc->add_option("--threads", run_args.threads, "OpenMP threads (default 1)");
+  runc->add_flag("--resume", run_args.resume,
+                 "continue from DIR/snapshot.bin if a run was interrupted");
+  std::string export_file, export_section, export_out;
+  auto* exportc = app.add_subcommand("export", "write one section of a result.h5 as CSV");
+  exportc->add_option("result", export_file, "a result.h5 file")->required();
+  exportc->add_option("--section", export_section, "an HDF5 group, e.g. /profiles")->required();
+  exportc->add_option("--out", export_out, "CSV file (default: stdout)");
 
   try {
     app.parse(argc, argv);
@@ -400,6 +481,7 @@ int run(int argc, const char* const* argv, std::ostream& out, std::ostream& err)
     if (*check) return cmd_check(check_args, out, err);
     if (*presets) return cmd_presets(out);
     if (*runc) return cmd_run(run_args, out, err);
+    if (*exportc) return cmd_export(export_file, export_section, export_out, out, err);
     // The verbs go through the same validation as a submitted scene.
     if (*analyse) {
       auto r = api::parse_scene(api::to_json(areq));

@@ -46,7 +46,7 @@ void analyse_run(DemJobResult& r) {
 }
 
 Result<DemJobResult> run_dem_job(const DemScene& scene, int threads, const CancelToken* cancel,
-                                 const ProgressSink& progress) {
+                                 const ProgressSink& progress, const DemJobOptions& options) {
   DemJobResult r;
   r.stability = analyse_stability(scene);
   if (!r.stability.runnable) {
@@ -57,9 +57,20 @@ Result<DemJobResult> run_dem_job(const DemScene& scene, int threads, const Cance
   using clock = std::chrono::steady_clock;
   const auto t0 = clock::now();
   dem::ShearCell cell(scene, threads);
-  if (auto st = cell.prepare(cancel, progress); !st.is_ok()) return st;
+  if (options.resume) {
+    cell.restore(*options.resume);
+  } else if (auto st = cell.prepare(cancel, progress); !st.is_ok()) {
+    return st;
+  }
   const auto t1 = clock::now();
-  if (auto st = cell.shear(cancel, progress); !st.is_ok()) return st;
+  const long long chunk =
+      options.save_snapshot && options.snapshot_every_steps > 0 ? options.snapshot_every_steps : -1;
+  while (!cell.finished()) {
+    if (auto st = cell.shear(cancel, progress, chunk); !st.is_ok()) return st;
+    if (chunk > 0 && !cell.finished()) {
+      if (auto st = options.save_snapshot(cell.snapshot()); !st.is_ok()) return st;
+    }
+  }
   const auto t2 = clock::now();
   r.scene = cell.scene();
   r.raw = cell.outputs();

@@ -3,6 +3,7 @@
 // phase. Shared by `segscale run` and the daemon's workers, so both produce the same result.
 #pragma once
 
+#include <functional>
 #include <optional>
 
 #include "engine/analysis/background_fit.h"
@@ -29,10 +30,19 @@ struct DemJobResult {
   double prepare_wall_s = 0, shear_wall_s = 0;
 };
 
+// Crash safety: every snapshot_every_steps shear steps the runner hands the whole engine state
+// to save_snapshot (the caller writes it to disk); given `resume`, a run continues from such a
+// state instead of preparing anew, on the identical trajectory.
+struct DemJobOptions {
+  long long snapshot_every_steps = 0;
+  std::function<Status(const dem::ShearCellState&)> save_snapshot;
+  const dem::ShearCellState* resume = nullptr;
+};
+
 // kUnstable with the report's problems when the scene cannot be integrated; kFailed or
 // kCancelled from the engine otherwise.
 Result<DemJobResult> run_dem_job(const DemScene& scene, int threads, const CancelToken* cancel,
-                                 const ProgressSink& progress);
+                                 const ProgressSink& progress, const DemJobOptions& options = {});
 
 // The per-run analysis alone (also used on restored raw outputs).
 void analyse_run(DemJobResult& r);

@@ -78,3 +78,38 @@ TEST(DemJob, UnstableSceneIsRefusedWithTheReason) {
 
 }  // namespace
 }  // namespace segscale::server
+
+#include "storage/snapshot_file.h"
+
+namespace segscale::server {
+namespace {
+
+TEST(DemJob, ResumesFromADiskSnapshotOnTheSameTrajectory) {
+  auto s = testing::small_cell("L2");
+  s.duration_s = 0.05;
+  const std::string path = ::testing::TempDir() + "job_snapshot.bin";
+  // The reference run, snapshotting every 1000 steps; keep the first snapshot only, as if the
+  // process had died right after writing it.
+  int saved = 0;
+  DemJobOptions opts;
+  opts.snapshot_every_steps = 1000;
+  opts.save_snapshot = [&](const dem::ShearCellState& st) {
+    return saved++ == 0 ? storage::write_snapshot(path, st, "tag") : Status::ok();
+  };
+  auto full = run_dem_job(s, 1, nullptr, {}, opts);
+  ASSERT_TRUE(full.is_ok());
+  ASSERT_GE(saved, 2);
+  auto state = storage::read_snapshot(path, "tag");
+  ASSERT_TRUE(state.is_ok()) << state.status().message();
+  DemJobOptions resume;
+  resume.resume = &state.value();
+  auto resumed = run_dem_job(s, 1, nullptr, {}, resume);
+  ASSERT_TRUE(resumed.is_ok());
+  EXPECT_EQ(full.value().raw.intruder.back().z_m, resumed.value().raw.intruder.back().z_m);
+  EXPECT_EQ(full.value().raw.samples.back().plane_fz_n,
+            resumed.value().raw.samples.back().plane_fz_n);
+  EXPECT_EQ(full.value().profile.pressure_pa, resumed.value().profile.pressure_pa);
+}
+
+}  // namespace
+}  // namespace segscale::server
