@@ -66,3 +66,7 @@ segscale_test(catalog_test storage/catalog_test.cpp segscale_storage SQLite::SQL
 segscale_test(h5_document_test storage/h5_document_test.cpp segscale_storage)
 segscale_test(snapshot_file_test storage/snapshot_file_test.cpp segscale_storage)
 segscale_test(result_h5_test api/json/result_h5_test.cpp segscale_api)
+
+# The daemon end to end over loopback (real process, kill -9 and restart included).
+add_test(NAME daemon.e2e COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/api/http/daemon_e2e.sh $<TARGET_FILE:segscale>)
+set_tests_properties(daemon.e2e PROPERTIES LABELS e2e TIMEOUT 300 ENVIRONMENT OMP_WAIT_POLICY=PASSIVE)

@@ -9,7 +9,14 @@
 #include <filesystem>
 #include <iomanip>
 
+#include <httplib.h>
+#include <unistd.h>
+
+#include <map>
 #include <set>
+#include <thread>
+
+#include "api/http/http_server.h"
 
 #include "api/json/result_h5.h"
 #include "api/json/result_json.h"
@@ -134,13 +141,11 @@ int write_outputs(const std::string& dir, const json& summary, const json* raw, 
 int cmd_analyse(const api::AnalysisRequest& req, std::ostream& out, std::ostream& err);
 int cmd_compare(const api::CompareRequest& a, std::ostream& out, std::ostream& err);
 
-int cmd_run(const RunArgs& a, std::ostream& out, std::ostream& err) {
-  auto scene = load_scene(a.scene, err);
-  if (!scene) return kExitInvalid;
-  if (a.threads < 1 || a.threads > 256) {
-    err << "segscale: --threads = " << a.threads << " must be in [1, 256]\n";
-    return kExitInvalid;
-  }
+}  // namespace
+
+int execute_scene(const api::Scene& scene_v, const ExecEnv& a, std::ostream& out,
+                  std::ostream& err) {
+  const std::optional<api::Scene> scene = scene_v;
   const auto* dem = std::get_if<DemScene>(&*scene);
   std::error_code mk;
   std::filesystem::create_directories(a.out_dir, mk);
@@ -148,7 +153,9 @@ int cmd_run(const RunArgs& a, std::ostream& out, std::ostream& err) {
     err << "segscale: cannot create output folder '" << a.out_dir << "': " << mk.message() << "\n";
     return kExitInvalid;
   }
-  if (const auto* req = std::get_if<api::AnalysisRequest>(&*scene)) {
+  if (const auto* given = std::get_if<api::AnalysisRequest>(&*scene)) {
+    auto req = std::make_unique<api::AnalysisRequest>(*given);
+    for (auto& j : req->jobs) j = a.resolve ? a.resolve(j) : j;
     std::ostringstream text;
     const int rc = cmd_analyse(*req, text, err);
     if (rc == kExitOk) {
@@ -158,7 +165,12 @@ int cmd_run(const RunArgs& a, std::ostream& out, std::ostream& err) {
     out << text.str();
     return rc;
   }
-  if (const auto* req = std::get_if<api::CompareRequest>(&*scene)) {
+  if (const auto* given = std::get_if<api::CompareRequest>(&*scene)) {
+    auto req = std::make_unique<api::CompareRequest>(*given);
+    if (a.resolve) {
+      req->dem_job = a.resolve(req->dem_job);
+      if (!req->analysis_job.empty()) req->analysis_job = a.resolve(req->analysis_job);
+    }
     std::ostringstream text;
     const int rc = cmd_compare(*req, text, err);
     if (rc == kExitOk) {
@@ -169,7 +181,7 @@ int cmd_run(const RunArgs& a, std::ostream& out, std::ostream& err) {
     return rc;
   }
   if (!dem) {
-    auto r = server::run_continuum_job(std::get<ContinuumScene>(*scene), nullptr, {});
+    auto r = server::run_continuum_job(std::get<ContinuumScene>(*scene), a.cancel, a.progress);
     if (!r.is_ok()) {
       err << "segscale: run failed: " << r.status().message() << "\n";
       return r.status().code() == Code::kInvalidArgument ? kExitInvalid : kExitRunFailed;
@@ -189,7 +201,7 @@ int cmd_run(const RunArgs& a, std::ostream& out, std::ostream& err) {
   using clock = std::chrono::steady_clock;
   const auto t0 = clock::now();
   auto last_print = t0;
-  const ProgressSink progress = [&](const ProgressEvent& e) {
+  const ProgressSink progress = a.progress ? a.progress : [&](const ProgressEvent& e) {
     const auto now = clock::now();
     if (now - last_print < std::chrono::seconds(2)) return;
     last_print = now;
@@ -223,8 +235,12 @@ int cmd_run(const RunArgs& a, std::ostream& out, std::ostream& err) {
       return kExitInvalid;
     }
   }
-  auto result = server::run_dem_job(*dem, a.threads, nullptr, progress, opts);
+  auto result = server::run_dem_job(*dem, a.threads, a.cancel, progress, opts);
   if (!result.is_ok()) {
+    if (result.status().code() == Code::kCancelled) {
+      err << "segscale: " << result.status().message() << "\n";
+      return kExitJobFailed;
+    }
     err << "segscale: run failed: " << result.status().message() << "\n";
     return result.status().code() == Code::kUnstable ? kExitUnstable : kExitRunFailed;
   }
@@ -234,6 +250,22 @@ int cmd_run(const RunArgs& a, std::ostream& out, std::ostream& err) {
   std::filesystem::remove(snap_path);
   out << summary.dump(2) << "\n";
   return kExitOk;
+}
+
+namespace {
+
+int cmd_run(const RunArgs& a, std::ostream& out, std::ostream& err) {
+  auto scene = load_scene(a.scene, err);
+  if (!scene) return kExitInvalid;
+  if (a.threads < 1 || a.threads > 256) {
+    err << "segscale: --threads = " << a.threads << " must be in [1, 256]\n";
+    return kExitInvalid;
+  }
+  ExecEnv env;
+  env.out_dir = a.out_dir;
+  env.threads = a.threads;
+  env.resume = a.resume;
+  return execute_scene(*scene, env, out, err);
 }
 
 int cmd_analyse(const api::AnalysisRequest& req, std::ostream& out, std::ostream& err) {
@@ -416,6 +448,107 @@ int cmd_export(const std::string& file, const std::string& section, const std::s
   return kExitOk;
 }
 
+struct ClientArgs {
+  std::string server = "http://127.0.0.1:8080";
+  std::string token;
+  std::string id;
+  std::string state;
+  int limit = 100;
+  bool rerun = false;
+  SceneArgs scene;
+};
+
+// One HTTP call; prints the body (JSON) on out, or the problem on err. Returns the status.
+int http_call(const ClientArgs& a, const std::string& method, const std::string& path,
+              const std::string& body, std::string& response, std::ostream& err) {
+  httplib::Client cli(a.server);
+  cli.set_connection_timeout(5, 0);
+  cli.set_read_timeout(60, 0);
+  httplib::Headers h;
+  if (!a.token.empty()) h.emplace("Authorization", "Bearer " + a.token);
+  httplib::Result r = method == "POST"     ? cli.Post(path, h, body, "application/json")
+                      : method == "DELETE" ? cli.Delete(path, h)
+                                           : cli.Get(path, h);
+  if (!r) {
+    err << "segscale: cannot reach " << a.server << " (" << httplib::to_string(r.error()) << ")\n";
+    return 0;
+  }
+  response = r->body;
+  return r->status;
+}
+
+int client_result(int status, const std::string& body, std::ostream& out, std::ostream& err) {
+  if (status == 0) return kExitInvalid;
+  if (status >= 400) {
+    try {
+      const auto j = json::parse(body);
+      err << "segscale: " << j.value("title", "error") << ": " << j.value("detail", "") << "\n";
+    } catch (...) {
+      err << "segscale: HTTP " << status << "\n";
+    }
+    return kExitInvalid;
+  }
+  out << body << (body.empty() || body.back() != '\n' ? "\n" : "");
+  return kExitOk;
+}
+
+int cmd_client(const std::string& verb, const ClientArgs& a, std::ostream& out, std::ostream& err) {
+  std::string body;
+  if (verb == "submit") {
+    json scene;
+    if (!a.scene.file.empty()) {
+      auto j = read_json_file(a.scene.file, err);
+      if (!j) return kExitInvalid;
+      scene = *j;
+    } else if (!a.scene.preset.empty()) {
+      scene = {{"kind", "dem"}, {"preset", a.scene.preset}, {"scale", a.scene.scale}};
+      if (a.scene.seed >= 0) scene["seed"] = a.scene.seed;
+    } else {
+      err << "segscale: submit needs a scene file or --preset\n";
+      return kExitInvalid;
+    }
+    const int st = http_call(a, "POST", std::string("/v1/jobs") + (a.rerun ? "?rerun=true" : ""),
+                             scene.dump(), body, err);
+    return client_result(st, body, out, err);
+  }
+  if (verb == "list") {
+    std::string q = "/v1/jobs?limit=" + std::to_string(a.limit);
+    if (!a.state.empty()) q += "&state=" + a.state;
+    return client_result(http_call(a, "GET", q, "", body, err), body, out, err);
+  }
+  const std::string base = "/v1/jobs/" + a.id;
+  if (verb == "status")
+    return client_result(http_call(a, "GET", base, "", body, err), body, out, err);
+  if (verb == "result")
+    return client_result(http_call(a, "GET", base + "/result", "", body, err), body, out, err);
+  if (verb == "cancel")
+    return client_result(http_call(a, "DELETE", base, "", body, err), body, out, err);
+  // wait: poll until the job ends; a progress bar when stderr is a terminal.
+  const bool tty = isatty(2);
+  for (;;) {
+    const int st = http_call(a, "GET", base, "", body, err);
+    if (st != 200) return client_result(st, body, out, err);
+    const auto j = json::parse(body);
+    const std::string state = j["state"];
+    if (tty) {
+      const double f = j["progress"]["fraction"].get<double>();
+      const int w = int(40 * f);
+      err << "\r[" << std::string(w, '#') << std::string(40 - w, ' ') << "] " << std::fixed
+          << std::setprecision(1) << 100 * f << " % " << state << std::defaultfloat << std::flush;
+    }
+    if (state == "succeeded" || state == "failed" || state == "cancelled") {
+      if (tty) err << "\n";
+      out << body << "\n";
+      if (state != "succeeded") {
+        err << "segscale: job " << a.id << " " << state << ": " << j["error"].dump() << "\n";
+        return kExitJobFailed;
+      }
+      return kExitOk;
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(500));
+  }
+}
+
 int cmd_presets(std::ostream& out) {
   for (const auto& p : dem_presets()) out << p.name << "\t" << p.description << "\n";
   out << "\nscales:\n";
@@ -452,6 +585,39 @@ int run(int argc, const char* const* argv, std::ostream& out, std::ostream& err)
   comparec->add_option("--shear", cmp.shear, "dem (the run's fitted profile, default) or paper");
   comparec->add_option("--I-lo", cmp.I_lo, "validity band for the interface (default 0.01)");
   comparec->add_option("--I-hi", cmp.I_hi, "(default 0.1)");
+  api::ServeConfig serve_cfg;
+  std::string listen = "127.0.0.1:8080", token_file;
+  auto* servec = app.add_subcommand("serve", "the daemon: REST API over a persistent job queue");
+  servec->add_option("--listen", listen, "HOST:PORT (default 127.0.0.1:8080)");
+  servec->add_option("--data", serve_cfg.data_dir, "data folder (default ./segscale-data)");
+  servec->add_option("--workers", serve_cfg.workers, "jobs run at once (default 1)");
+  servec->add_option("--threads-per-job", serve_cfg.threads_per_job,
+                     "OpenMP threads of each job (default 1)");
+  servec->add_option("--token-file", token_file,
+                     "require 'Authorization: Bearer <token>' (token read from the file)");
+  ClientArgs client;
+  std::map<std::string, CLI::App*> verbs;
+  for (const auto& [name, help] : std::vector<std::pair<std::string, std::string>>{
+           {"submit", "submit a scene file or a preset to the daemon"},
+           {"status", "a job's state and progress"},
+           {"wait", "wait until a job ends (progress bar on a terminal)"},
+           {"result", "a job's summary JSON"},
+           {"cancel", "cancel a job"},
+           {"list", "list jobs"}}) {
+    auto* v = app.add_subcommand(name, help);
+    v->add_option("--server", client.server, "daemon URL (default http://127.0.0.1:8080)");
+    v->add_option("--token", client.token, "bearer token");
+    if (name == "submit") {
+      add_scene_options(v, client.scene);
+      v->add_flag("--rerun", client.rerun, "run again even if an identical job exists");
+    } else if (name == "list") {
+      v->add_option("--state", client.state, "only jobs in this state");
+      v->add_option("--limit", client.limit, "at most this many (default 100)");
+    } else {
+      v->add_option("id", client.id, "job id")->required();
+    }
+    verbs[name] = v;
+  }
   auto* runc = app.add_subcommand("run", "run one job in-process and write DIR/summary.json");
   add_scene_options(runc, run_args.scene);
   runc->add_option("--out", run_args.out_dir, "output folder (default segscale-run)");
@@ -481,6 +647,42 @@ int run(int argc, const char* const* argv, std::ostream& out, std::ostream& err)
     if (*check) return cmd_check(check_args, out, err);
     if (*presets) return cmd_presets(out);
     if (*runc) return cmd_run(run_args, out, err);
+    for (const auto& [name, v] : verbs) {
+      if (*v) return cmd_client(name, client, out, err);
+    }
+    if (*servec) {
+      const auto colon = listen.rfind(':');
+      if (colon == std::string::npos) {
+        err << "segscale: --listen = '" << listen << "' must be HOST:PORT\n";
+        return kExitInvalid;
+      }
+      serve_cfg.host = listen.substr(0, colon);
+      try {
+        serve_cfg.port = std::stoi(listen.substr(colon + 1));
+      } catch (...) {
+        serve_cfg.port = -1;
+      }
+      if (serve_cfg.port < 0 || serve_cfg.port > 65535) {
+        err << "segscale: --listen port must be in [0, 65535]\n";
+        return kExitInvalid;
+      }
+      if (serve_cfg.workers < 1 || serve_cfg.workers > 64 || serve_cfg.threads_per_job < 1) {
+        err << "segscale: --workers must be in [1, 64] and --threads-per-job at least 1\n";
+        return kExitInvalid;
+      }
+      if (!token_file.empty()) {
+        std::ifstream t(token_file);
+        if (!t || !std::getline(t, serve_cfg.token) || serve_cfg.token.empty()) {
+          err << "segscale: cannot read a token from '" << token_file << "'\n";
+          return kExitInvalid;
+        }
+      }
+      if (auto st = api::serve(serve_cfg); !st.is_ok()) {
+        err << "segscale: " << st.message() << "\n";
+        return kExitRunFailed;
+      }
+      return kExitOk;
+    }
     if (*exportc) return cmd_export(export_file, export_section, export_out, out, err);
     // The verbs go through the same validation as a submitted scene.
     if (*analyse) {

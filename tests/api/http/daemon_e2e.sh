@@ -1,0 +1,96 @@
+#!/usr/bin/env bash
+# End to end against a real daemon process on loopback: token, submit, poll, result,
+# deduplication, bad inputs of every kind, 200 concurrent status requests, cancellation, and
+# kill -9 during a running job followed by a restart that resumes it.
+#   daemon_e2e.sh SEGSCALE_BINARY
+set -uo pipefail
+bin=$1
+work=$(mktemp -d)
+port=$((20000 + RANDOM % 20000))
+url=http://127.0.0.1:$port
+echo "secret-token" > "$work/token"
+fails=0 passes=0
+check() {  # check NAME EXPECTED ACTUAL
+  if [ "$2" = "$3" ]; then passes=$((passes + 1)); else echo "FAIL: $1: expected $2, got $3"; fails=$((fails + 1)); fi
+}
+start() {
+  "$bin" serve --listen 127.0.0.1:$port --data "$work/data" --token-file "$work/token" --workers 2 \
+    > "$work/serve.log" 2>&1 &
+  pid=$!
+  for _ in $(seq 100); do curl -s "$url/v1/health" > /dev/null && return; sleep 0.1; done
+  echo "daemon did not start"; cat "$work/serve.log"; exit 1
+}
+code() { curl -s -o /dev/null -w '%{http_code}' "$@"; }
+auth=(-H "Authorization: Bearer secret-token")
+trap 'kill -9 $pid 2>/dev/null; rm -rf "$work"' EXIT
+start
+
+check "health without token" 200 "$(code "$url/v1/health")"
+check "jobs without token" 401 "$(code "$url/v1/jobs")"
+check "wrong token" 401 "$(code -H 'Authorization: Bearer nope' "$url/v1/jobs")"
+check "openapi" 200 "$(code "${auth[@]}" "$url/v1/openapi.json")"
+check "presets" 200 "$(code "${auth[@]}" "$url/v1/presets")"
+
+# Bad inputs: each a 4xx with a problem body, and the daemon keeps serving.
+check "malformed json" 400 "$(code "${auth[@]}" -X POST -d '{bad' "$url/v1/jobs")"
+check "unknown field" 400 "$(code "${auth[@]}" -X POST -d '{"kind":"continuum","phibar_s":0.5,"cellz":3}' "$url/v1/jobs")"
+check "wrong type" 400 "$(code "${auth[@]}" -X POST -d '{"kind":"dem","preset":"L2","seed":"x"}' "$url/v1/jobs")"
+check "unstable" 422 "$(code "${auth[@]}" -X POST -d '{"kind":"dem","preset":"S1","scale":"paper"}' "$url/v1/jobs")"
+check "unknown id" 404 "$(code "${auth[@]}" "$url/v1/jobs/j0000000000000abcdef")"
+check "path trick" 404 "$(code "${auth[@]}" "$url/v1/jobs/..%2F..%2Fetc")"
+head -c 2000000 /dev/zero | tr '\0' ' ' > "$work/big.json"
+check "huge body" 413 "$(code "${auth[@]}" -X POST --data-binary @"$work/big.json" "$url/v1/jobs")"
+check "bad limit" 400 "$(code "${auth[@]}" "$url/v1/jobs?limit=0")"
+problem_type=$(curl -s -o /dev/null -w '%{content_type}' "${auth[@]}" -X POST -d '{bad' "$url/v1/jobs")
+check "problem content type" "application/problem+json" "$problem_type"
+
+# A continuum job: submit (the client verb), wait, result; the same scene again deduplicates.
+echo '{"kind":"continuum","phibar_s":0.25,"output_times_s":[0,5,10]}' > "$work/c.json"
+id=$("$bin" submit "$work/c.json" --server "$url" --token secret-token | python3 -c 'import json,sys; print(json.load(sys.stdin)["id"])')
+"$bin" wait "$id" --server "$url" --token secret-token > /dev/null
+check "wait exit" 0 $?
+check "result" 200 "$(code "${auth[@]}" "$url/v1/jobs/$id/result")"
+check "result.h5" 200 "$(code "${auth[@]}" "$url/v1/jobs/$id/result.h5")"
+again=$(curl -s "${auth[@]}" -X POST -d @"$work/c.json" "$url/v1/jobs" | python3 -c 'import json,sys; j=json.load(sys.stdin); print(j["id"], j["deduplicated"])')
+check "deduplicated" "$id True" "$again"
+rerun=$(curl -s "${auth[@]}" -X POST -d @"$work/c.json" "$url/v1/jobs?rerun=true" | python3 -c 'import json,sys; print(json.load(sys.stdin)["id"])')
+[ "$rerun" != "$id" ]; check "rerun makes a new job" 0 $?
+
+# A dem job long enough to be running: 200 concurrent status requests, then kill -9.
+cat > "$work/d.json" <<'JSON'
+{"kind":"dem","preset":"L2","scale":"quick","seed":5,"overrides":{"length_m":0.01,"height_m":0.03,"settle_s":0.1,"duration_s":0.6,"sample_every_s":0.01}}
+JSON
+dem=$(curl -s "${auth[@]}" -X POST -d @"$work/d.json" "$url/v1/jobs" | python3 -c 'import json,sys; print(json.load(sys.stdin)["id"])')
+for _ in $(seq 100); do
+  s=$(curl -s "${auth[@]}" "$url/v1/jobs/$dem" | python3 -c 'import json,sys; print(json.load(sys.stdin)["state"])')
+  [ "$s" = running ] && break; sleep 0.1
+done
+check "dem job running" running "$s"
+ok=$(seq 200 | xargs -P 50 -I{} curl -s -o /dev/null -w '%{http_code}\n' "${auth[@]}" "$url/v1/jobs/$dem" | grep -c '^200$')
+check "200 concurrent status requests" 200 "$ok"
+sleep 4  # let it write a snapshot or two
+kill -9 $pid; wait $pid 2>/dev/null
+start
+"$bin" wait "$dem" --server "$url" --token secret-token > "$work/dem.json"
+check "dem job after kill -9 and restart" 0 $?
+attempts=$(python3 -c 'import json; print(json.load(open("'"$work/dem.json"'"))["attempts"])')
+check "resumed once, not lost or rerun" 2 "$attempts"
+grep -q "resuming from" "$work/data/jobs/$dem/summary.json" 2>/dev/null
+check "continuum job still there" 200 "$(code "${auth[@]}" "$url/v1/jobs/$id")"
+
+# Cancellation of a running job stops it within a couple of seconds.
+sed 's/"seed":5/"seed":6/; s/"duration_s":0.6/"duration_s":5/' "$work/d.json" > "$work/e.json"
+long=$(curl -s "${auth[@]}" -X POST -d @"$work/e.json" "$url/v1/jobs" | python3 -c 'import json,sys; print(json.load(sys.stdin)["id"])')
+sleep 2
+check "cancel" 202 "$(code "${auth[@]}" -X DELETE "$url/v1/jobs/$long")"
+for _ in $(seq 30); do
+  s=$(curl -s "${auth[@]}" "$url/v1/jobs/$long" | python3 -c 'import json,sys; print(json.load(sys.stdin)["state"])')
+  [ "$s" = cancelled ] && break; sleep 0.1
+done
+check "cancelled within 3 s" cancelled "$s"
+check "metrics" 200 "$(code "${auth[@]}" "$url/v1/metrics")"
+
+kill -TERM $pid; wait $pid
+check "clean shutdown on SIGTERM" 0 $?
+echo "$passes passed, $fails failed"
+[ "$fails" = 0 ]
