@@ -270,8 +270,11 @@ Status ShearCell::settle(long long min_steps, long long max_steps, const CancelT
     if (phase_step_ % 100 == 0) {
       if (auto st = guard("settling"); !st.is_ok()) return st;
     }
+    // Cancellation is polled every 200 steps (a fraction of a second even on big cells).
+    if (phase_step_ % 200 == 0 && cancel && cancel->load()) {
+      return Status(Code::kCancelled, "cancelled during settling");
+    }
     if (phase_step_ % 2000 == 0) {
-      if (cancel && cancel->load()) return Status(Code::kCancelled, "cancelled during settling");
       if (progress) {
         progress({"settle", std::min(1.0, double(phase_step_) / double(total)),
                   std::min(1.0, double(phase_step_) / double(std::max(1LL, settle_steps_))),
@@ -424,8 +427,10 @@ Status ShearCell::shear(const CancelToken* cancel, const ProgressSink& progress,
     if (phase_step_ % 100 == 0 || sample) {
       if (auto st = guard("shear"); !st.is_ok()) return st;
     }
+    if (phase_step_ % 200 == 0 && cancel && cancel->load()) {
+      return Status(Code::kCancelled, "cancelled during shear");
+    }
     if (phase_step_ % 2000 == 0) {
-      if (cancel && cancel->load()) return Status(Code::kCancelled, "cancelled during shear");
       if (progress)
         progress({"shear", double(settle_steps_ + phase_step_) / double(total),
                   double(phase_step_) / double(shear_steps_), phase_step_});

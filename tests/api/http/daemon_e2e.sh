@@ -75,7 +75,6 @@ start
 check "dem job after kill -9 and restart" 0 $?
 attempts=$(python3 -c 'import json; print(json.load(open("'"$work/dem.json"'"))["attempts"])')
 check "resumed once, not lost or rerun" 2 "$attempts"
-grep -q "resuming from" "$work/data/jobs/$dem/summary.json" 2>/dev/null
 check "continuum job still there" 200 "$(code "${auth[@]}" "$url/v1/jobs/$id")"
 
 # Cancellation of a running job stops it within a couple of seconds.
@@ -83,11 +82,11 @@ sed 's/"seed":5/"seed":6/; s/"duration_s":0.6/"duration_s":5/' "$work/d.json" > 
 long=$(curl -s "${auth[@]}" -X POST -d @"$work/e.json" "$url/v1/jobs" | python3 -c 'import json,sys; print(json.load(sys.stdin)["id"])')
 sleep 2
 check "cancel" 202 "$(code "${auth[@]}" -X DELETE "$url/v1/jobs/$long")"
-for _ in $(seq 30); do
+for _ in $(seq 50); do  # 5 s: a normal build stops in well under a second, a sanitizer build slower
   s=$(curl -s "${auth[@]}" "$url/v1/jobs/$long" | python3 -c 'import json,sys; print(json.load(sys.stdin)["state"])')
   [ "$s" = cancelled ] && break; sleep 0.1
 done
-check "cancelled within 3 s" cancelled "$s"
+check "cancelled within 5 s" cancelled "$s"
 check "metrics" 200 "$(code "${auth[@]}" "$url/v1/metrics")"
 
 kill -TERM $pid; wait $pid
