@@ -125,6 +125,21 @@ Status JobQueue::cancel(const std::string& id) {
   return catalog_->set_state(id, "cancelled", "cancelled before it started");
 }
 
+Status JobQueue::add_campaign(const std::string& id, const std::string& name,
+                              const std::string& spec) {
+  std::lock_guard lock(mu_);
+  return catalog_->add_campaign(id, name, spec);
+}
+
+Result<std::string> JobQueue::campaign_spec(const std::string& id) {
+  std::lock_guard lock(mu_);
+  return catalog_->campaign_spec(id);
+}
+
+std::string JobQueue::new_campaign_id() {
+  return "c" + new_id().substr(1);
+}
+
 QueueStats JobQueue::stats() {
   std::lock_guard lock(mu_);
   QueueStats s;

@@ -66,6 +66,9 @@ class JobQueue {
   std::vector<storage::JobRecord> list(const std::string& state, int limit,
                                        const std::string& after);
   Status cancel(const std::string& id);
+  Status add_campaign(const std::string& id, const std::string& name, const std::string& spec_json);
+  Result<std::string> campaign_spec(const std::string& id);
+  std::string new_campaign_id();
   std::string job_dir(const std::string& id) const;
   QueueStats stats();
   bool queue_full();

@@ -148,15 +148,17 @@ Result<Catalog> Catalog::open(const std::string& path) {
   // Wait for a concurrent writer instead of failing with SQLITE_BUSY.
   sqlite3_busy_timeout(db, 10000);
   Catalog c(db);
-  for (const char* pragma : {"PRAGMA journal_mode=WAL", "PRAGMA foreign_keys=ON",
-                             "PRAGMA synchronous=NORMAL"}) {
+  for (const char* pragma :
+       {"PRAGMA journal_mode=WAL", "PRAGMA foreign_keys=ON", "PRAGMA synchronous=NORMAL"}) {
     if (auto st = c.exec(pragma); !st.is_ok()) return st;
   }
   if (auto st = c.migrate(); !st.is_ok()) return st;
   return c;
 }
 
-Catalog::Catalog(Catalog&& o) noexcept : db_(o.db_) { o.db_ = nullptr; }
+Catalog::Catalog(Catalog&& o) noexcept : db_(o.db_) {
+  o.db_ = nullptr;
+}
 Catalog& Catalog::operator=(Catalog&& o) noexcept {
   if (this != &o) {
     sqlite3_close(db_);
@@ -165,7 +167,9 @@ Catalog& Catalog::operator=(Catalog&& o) noexcept {
   }
   return *this;
 }
-Catalog::~Catalog() { sqlite3_close(db_); }
+Catalog::~Catalog() {
+  sqlite3_close(db_);
+}
 
 Status Catalog::exec(const std::string& sql) {
   char* err = nullptr;
@@ -207,8 +211,10 @@ Status Catalog::insert_job(const JobRecord& j) {
   s.bind(6, j.progress).bind(7, j.eta_s);
   s.bind(8, j.created_at.empty() ? now_iso8601() : j.created_at).bind(9, j.error);
   s.bind_int(10, j.attempts);
-  if (j.campaign_id.empty()) s.bind_null(11);
-  else s.bind(11, j.campaign_id);
+  if (j.campaign_id.empty())
+    s.bind_null(11);
+  else
+    s.bind(11, j.campaign_id);
   return s.done("insert job");
 }
 
@@ -240,13 +246,15 @@ std::vector<JobRecord> Catalog::list_jobs(const std::string& state, int limit,
   return out;
 }
 
-Status Catalog::set_state(const std::string& id, const std::string& state, const std::string& error) {
+Status Catalog::set_state(const std::string& id, const std::string& state,
+                          const std::string& error) {
   // started_at is set on the first move to running, finished_at on reaching an end state.
   Stmt s(db_,
          "UPDATE jobs SET state = ?2, error = ?3, "
          "attempts = attempts + (?2 = 'running'), "
          "started_at = CASE WHEN ?2 = 'running' AND started_at = '' THEN ?4 ELSE started_at END, "
-         "finished_at = CASE WHEN ?2 IN ('succeeded','failed','cancelled') THEN ?4 ELSE finished_at END, "
+         "finished_at = CASE WHEN ?2 IN ('succeeded','failed','cancelled') THEN ?4 ELSE "
+         "finished_at END, "
          "progress = CASE WHEN ?2 = 'succeeded' THEN 1 ELSE progress END "
          "WHERE id = ?1");
   s.bind(1, id).bind(2, state).bind(3, error).bind(4, now_iso8601());
@@ -259,10 +267,18 @@ Status Catalog::set_progress(const std::string& id, double fraction, double eta_
   return s.done("set progress");
 }
 
-Status Catalog::add_campaign(const std::string& id, const std::string& name, const std::string& spec) {
+Status Catalog::add_campaign(const std::string& id, const std::string& name,
+                             const std::string& spec) {
   Stmt s(db_, "INSERT INTO campaigns (id, name, spec_json, created_at) VALUES (?,?,?,?)");
   s.bind(1, id).bind(2, name).bind(3, spec).bind(4, now_iso8601());
   return s.done("insert campaign");
+}
+
+Result<std::string> Catalog::campaign_spec(const std::string& id) const {
+  Stmt s(db_, "SELECT spec_json FROM campaigns WHERE id = ?");
+  s.bind(1, id);
+  if (s.step() != SQLITE_ROW) return Status(Code::kNotFound, "no campaign with id '" + id + "'");
+  return s.text(0);
 }
 
 Status Catalog::add_dependency(const std::string& job_id, const std::string& depends_on) {
@@ -286,7 +302,8 @@ Status Catalog::add_result_file(const std::string& job_id, const std::string& ki
   return s.done("index result file");
 }
 
-std::optional<std::string> Catalog::result_file(const std::string& job_id, const std::string& kind) const {
+std::optional<std::string> Catalog::result_file(const std::string& job_id,
+                                                const std::string& kind) const {
   Stmt s(db_, "SELECT path FROM result_files WHERE job_id = ? AND kind = ?");
   s.bind(1, job_id).bind(2, kind);
   if (s.step() != SQLITE_ROW) return std::nullopt;
@@ -294,33 +311,41 @@ std::optional<std::string> Catalog::result_file(const std::string& job_id, const
 }
 
 Status Catalog::add_fit(const FitRow& r) {
-  Stmt s(db_, "INSERT OR REPLACE INTO fits (job_id, law, A, A_err, B, B_err, n_samples) VALUES (?,?,?,?,?,?,?)");
+  Stmt s(db_,
+         "INSERT OR REPLACE INTO fits (job_id, law, A, A_err, B, B_err, n_samples) VALUES "
+         "(?,?,?,?,?,?,?)");
   s.bind(1, r.job_id).bind(2, r.law).bind(3, r.A).bind(4, r.A_err).bind(5, r.B).bind(6, r.B_err);
   s.bind_int(7, r.n_samples);
   return s.done("insert fit");
 }
 
 Status Catalog::add_validity(const ValidityRow& r) {
-  Stmt s(db_, "INSERT OR REPLACE INTO validity (job_id, law, I_lo, I_hi, tolerance) VALUES (?,?,?,?,?)");
+  Stmt s(db_,
+         "INSERT OR REPLACE INTO validity (job_id, law, I_lo, I_hi, tolerance) VALUES (?,?,?,?,?)");
   s.bind(1, r.job_id).bind(2, r.law).bind(3, r.I_lo).bind(4, r.I_hi).bind(5, r.tolerance);
   return s.done("insert validity");
 }
 
 std::vector<FitRow> Catalog::fits(const std::string& law) const {
-  Stmt s(db_, "SELECT job_id, law, A, A_err, B, B_err, n_samples FROM fits WHERE law = ? ORDER BY job_id");
+  Stmt s(
+      db_,
+      "SELECT job_id, law, A, A_err, B, B_err, n_samples FROM fits WHERE law = ? ORDER BY job_id");
   s.bind(1, law);
   std::vector<FitRow> out;
   while (s.step() == SQLITE_ROW) {
-    out.push_back({s.text(0), s.text(1), s.real(2), s.real(3), s.real(4), s.real(5), int(s.integer(6))});
+    out.push_back(
+        {s.text(0), s.text(1), s.real(2), s.real(3), s.real(4), s.real(5), int(s.integer(6))});
   }
   return out;
 }
 
 std::vector<ValidityRow> Catalog::validity(const std::string& law) const {
-  Stmt s(db_, "SELECT job_id, law, I_lo, I_hi, tolerance FROM validity WHERE law = ? ORDER BY job_id");
+  Stmt s(db_,
+         "SELECT job_id, law, I_lo, I_hi, tolerance FROM validity WHERE law = ? ORDER BY job_id");
   s.bind(1, law);
   std::vector<ValidityRow> out;
-  while (s.step() == SQLITE_ROW) out.push_back({s.text(0), s.text(1), s.real(2), s.real(3), s.real(4)});
+  while (s.step() == SQLITE_ROW)
+    out.push_back({s.text(0), s.text(1), s.real(2), s.real(3), s.real(4)});
   return out;
 }
 

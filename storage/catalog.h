@@ -68,6 +68,8 @@ class Catalog {
   Status set_progress(const std::string& id, double fraction, double eta_s);
 
   Status add_campaign(const std::string& id, const std::string& name, const std::string& spec_json);
+  // The campaign's stored spec JSON (kNotFound if there is none).
+  Result<std::string> campaign_spec(const std::string& id) const;
   Status add_dependency(const std::string& job_id, const std::string& depends_on);
   std::vector<std::string> dependencies(const std::string& job_id) const;
 

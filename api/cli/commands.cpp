@@ -347,13 +347,17 @@ int cmd_compare(const api::CompareRequest& a, std::ostream& out, std::ostream& e
     // An analysis job's folder holds its summary.json (segscale run on an analysis scene).
     auto an = read_json_file(a.analysis_job + "/summary.json", err);
     if (!an) return kExitInvalid;
-    const auto& f = (*an)["fits"]["pressure"];
-    if (!f.contains("A")) {
-      err << "segscale: '" << a.analysis_job << "' has no fitted pressure law (fits.pressure.A)\n";
-      return kExitInvalid;
+    const json f =
+        an->contains("fits") ? (*an)["fits"].value("pressure", json::object()) : json::object();
+    if (f.contains("A")) {
+      A1 = f["A"].get<double>(), B1 = f["B"].get<double>();
+      law_source = a.analysis_job;
+    } else {
+      // An analysis without a pressure-law fit (too few checkpoints) leaves the paper's law in
+      // place, and the result says so.
+      law_source = "the paper's fit: " + a.analysis_job + " has no pressure-law fit (" +
+                   f.value("reason", std::string("no fits section")) + ")";
     }
-    A1 = f["A"].get<double>(), B1 = f["B"].get<double>();
-    law_source = a.analysis_job;
   }
   const auto& sc = (*dem)["scene"];
   const auto dem_field = field_from_json((*dem)["concentration"]);
@@ -454,6 +458,7 @@ struct ClientArgs {
   std::string id;
   std::string state;
   int limit = 100;
+  int replicas = 0;
   bool rerun = false;
   SceneArgs scene;
 };
@@ -510,6 +515,13 @@ int cmd_client(const std::string& verb, const ClientArgs& a, std::ostream& out, 
     const int st = http_call(a, "POST", std::string("/v1/jobs") + (a.rerun ? "?rerun=true" : ""),
                              scene.dump(), body, err);
     return client_result(st, body, out, err);
+  }
+  if (verb == "campaign") {
+    json b = {{"preset", a.scene.preset.empty() ? "paper" : a.scene.preset},
+              {"scale", a.scene.scale}};
+    if (a.replicas > 0) b["replicas"] = a.replicas;
+    return client_result(http_call(a, "POST", "/v1/campaigns", b.dump(), body, err), body, out,
+                         err);
   }
   if (verb == "list") {
     std::string q = "/v1/jobs?limit=" + std::to_string(a.limit);
@@ -603,13 +615,18 @@ int run(int argc, const char* const* argv, std::ostream& out, std::ostream& err)
            {"wait", "wait until a job ends (progress bar on a terminal)"},
            {"result", "a job's summary JSON"},
            {"cancel", "cancel a job"},
-           {"list", "list jobs"}}) {
+           {"list", "list jobs"},
+           {"campaign", "submit the paper's whole study (--preset paper --scale quick|paper)"}}) {
     auto* v = app.add_subcommand(name, help);
     v->add_option("--server", client.server, "daemon URL (default http://127.0.0.1:8080)");
     v->add_option("--token", client.token, "bearer token");
     if (name == "submit") {
       add_scene_options(v, client.scene);
       v->add_flag("--rerun", client.rerun, "run again even if an identical job exists");
+    } else if (name == "campaign") {
+      v->add_option("--preset", client.scene.preset, "the study: paper");
+      v->add_option("--scale", client.scene.scale, "quick (default) or paper");
+      v->add_option("--replicas", client.replicas, "replicas of each intruder case (default 5)");
     } else if (name == "list") {
       v->add_option("--state", client.state, "only jobs in this state");
       v->add_option("--limit", client.limit, "at most this many (default 100)");

@@ -105,6 +105,10 @@ json openapi() {
         {"/v1/jobs/{id}", {{"get", op("one job", "200")}, {"delete", op("cancel a job", "202")}}},
         {"/v1/jobs/{id}/result", {{"get", op("the job's summary JSON", "200")}}},
         {"/v1/jobs/{id}/result.h5", {{"get", op("the job's HDF5 result file", "200")}}},
+        {"/v1/campaigns",
+         {{"post", op("submit the paper's study: {preset, scale, replicas, overrides, tolerance}",
+                      "201")}}},
+        {"/v1/campaigns/{id}", {{"get", op("a campaign, its jobs' states and its result", "200")}}},
         {"/v1/presets", {{"get", op("presets and scales", "200")}}},
         {"/v1/health", {{"get", op("liveness and readiness (no token needed)", "200")}}},
         {"/v1/metrics", {{"get", op("Prometheus text format", "200")}}},
@@ -282,6 +286,168 @@ Status serve(const ServeConfig& cfg) {
           [&](const httplib::Request& req, httplib::Response& res) {
             serve_file(req, res, "result.h5", "application/x-hdf5");
           });
+  // Campaigns: the paper's study as jobs with dependencies (INTERFACE.md "Campaigns").
+  svr.Post("/v1/campaigns", [&](const httplib::Request& req, httplib::Response& res) {
+    json body;
+    try {
+      body = json::parse(req.body);
+    } catch (const json::parse_error& e) {
+      return problem(res, 400, "invalid campaign", std::string("malformed JSON: ") + e.what());
+    }
+    if (!body.is_object())
+      return problem(res, 400, "invalid campaign", "a campaign must be a JSON object");
+    for (const auto& [k, v] : body.items()) {
+      if (k != "preset" && k != "scale" && k != "replicas" && k != "overrides" &&
+          k != "tolerance") {
+        return problem(
+            res, 400, "invalid campaign",
+            "unknown field '" + k + "' (allowed: preset, scale, replicas, overrides, tolerance)",
+            k);
+      }
+    }
+    if (body.value("preset", std::string("paper")) != "paper") {
+      return problem(res, 400, "invalid campaign",
+                     "preset must be 'paper' (the study of the paper)", "preset");
+    }
+    const json scale = body.value("scale", json("quick"));
+    if (!scale.is_string() || (scale != "quick" && scale != "paper")) {
+      return problem(res, 400, "invalid campaign", "scale must be 'quick' or 'paper'", "scale");
+    }
+    const json reps = body.value("replicas", json(5));
+    if (!reps.is_number_integer() || reps.get<int>() < 1 || reps.get<int>() > 20) {
+      return problem(res, 400, "invalid campaign", "replicas must be an integer in [1, 20]",
+                     "replicas");
+    }
+    const json overrides = body.value("overrides", json::object());
+    if (!overrides.is_object())
+      return problem(res, 400, "invalid campaign", "overrides must be an object of dem fields",
+                     "overrides");
+    const json tol = body.value("tolerance", json(0.3));
+    json notes = json::array(), intruders = json::array(), mixtures = json::object(),
+         compares = json::object();
+    // Validate every dem job first, so a bad override creates nothing.
+    std::vector<std::pair<std::string, json>> dem_jobs;  // key, canonical scene
+    auto add_dem = [&](const std::string& preset, int seed) -> bool {
+      json sc = {{"kind", "dem"},
+                 {"preset", preset},
+                 {"scale", scale},
+                 {"seed", seed},
+                 {"overrides", overrides}};
+      auto parsed = parse_scene(sc);
+      if (!parsed.is_ok()) {
+        problem(res, 400, "invalid campaign", preset + ": " + parsed.status().message(),
+                "overrides", problems_json(parsed.status()));
+        return false;
+      }
+      if (!analyse_stability(std::get<DemScene>(parsed.value())).runnable) {
+        sc["overrides"]["dt_s"] = "auto";
+        parsed = parse_scene(sc);
+        if (seed == 1)
+          notes.push_back(preset + " runs with dt_s: auto (the stability check refuses its dt)");
+      }
+      dem_jobs.emplace_back(preset + "/" + std::to_string(seed), to_json(parsed.value()));
+      return true;
+    };
+    for (const char* p : {"S1", "S2", "S3", "S4", "S5", "L1", "L2", "L3", "L4", "L5"}) {
+      for (int r = 1; r <= reps.get<int>(); ++r) {
+        if (!add_dem(p, r)) return;
+      }
+    }
+    for (const char* p : {"M1", "M2", "M3"}) {
+      if (!add_dem(p, 1)) return;
+    }
+    std::vector<std::string> intruder_ids;
+    for (const auto& [key, sc] : dem_jobs) {
+      auto job = queue.submit("dem", sc.dump(), false);
+      if (!job.is_ok()) return problem(res, 503, "queue full", job.status().message());
+      if (key[0] == 'M')
+        mixtures[key.substr(0, 2)] = job.value().id;
+      else
+        intruders.push_back(job.value().id), intruder_ids.push_back(job.value().id);
+    }
+    json an_scene = {
+        {"kind", "analysis"}, {"jobs", intruder_ids}, {"tolerance", tol}, {"min_samples", 5}};
+    auto an_parsed = parse_scene(an_scene);
+    if (!an_parsed.is_ok())
+      return problem(res, 400, "invalid campaign", an_parsed.status().message(), "tolerance");
+    auto analysis =
+        queue.submit("analysis", to_json(an_parsed.value()).dump(), false, nullptr, intruder_ids);
+    if (!analysis.is_ok()) return problem(res, 503, "queue full", analysis.status().message());
+    for (const auto& [m, id] : mixtures.items()) {
+      const json cs = {{"kind", "compare"}, {"dem_job", id}, {"analysis_job", analysis.value().id}};
+      auto c = queue.submit("compare", to_json(parse_scene(cs).value()).dump(), false, nullptr,
+                            {id.get<std::string>(), analysis.value().id});
+      if (!c.is_ok()) return problem(res, 503, "queue full", c.status().message());
+      compares[m] = c.value().id;
+    }
+    const std::string cid = queue.new_campaign_id();
+    const json spec = {{"id", cid},
+                       {"preset", "paper"},
+                       {"scale", scale},
+                       {"replicas", reps},
+                       {"overrides", overrides},
+                       {"notes", notes},
+                       {"jobs",
+                        {{"intruder", intruders},
+                         {"mixture", mixtures},
+                         {"analysis", analysis.value().id},
+                         {"compare", compares}}}};
+    if (auto st = queue.add_campaign(cid, "paper", spec.dump()); !st.is_ok()) {
+      return problem(res, 500, "campaign not stored", st.message());
+    }
+    res.status = 201;
+    res.set_content(spec.dump(2), "application/json");
+  });
+  svr.Get(R"(/v1/campaigns/([^/]+))", [&](const httplib::Request& req, httplib::Response& res) {
+    const std::string id = req.matches[1];
+    static const std::regex re("^c[0-9]{13}[0-9a-f]{6}$");
+    if (!std::regex_match(id, re))
+      return problem(res, 404, "not found", "no campaign with id '" + id + "'", "id");
+    auto spec = queue.campaign_spec(id);
+    if (!spec.is_ok()) return problem(res, 404, "not found", spec.status().message(), "id");
+    json c = json::parse(spec.value());
+    std::vector<std::string> ids;
+    for (const auto& j : c["jobs"]["intruder"]) ids.push_back(j);
+    for (const auto& [k, v] : c["jobs"]["mixture"].items()) ids.push_back(v);
+    ids.push_back(c["jobs"]["analysis"]);
+    for (const auto& [k, v] : c["jobs"]["compare"].items()) ids.push_back(v);
+    json states = json::object();
+    int done = 0, failed = 0;
+    for (const auto& jid : ids) {
+      auto j = queue.get(jid);
+      const std::string st = j.is_ok() ? j.value().state : "missing";
+      states[jid] = st;
+      done += st == "succeeded";
+      failed += st == "failed" || st == "cancelled" || st == "missing";
+    }
+    c["states"] = states;
+    c["progress"] = {{"succeeded", done}, {"failed", failed}, {"total", ids.size()}};
+    c["state"] = failed ? "failed" : (done == int(ids.size()) ? "succeeded" : "running");
+    auto summary = [&](const std::string& jid) -> json {
+      std::ifstream in(queue.job_dir(jid) + "/summary.json");
+      if (!in) return nullptr;
+      try {
+        return json::parse(in);
+      } catch (...) {
+        return nullptr;
+      }
+    };
+    json result = json::object();
+    if (auto an = summary(c["jobs"]["analysis"]); !an.is_null()) {
+      result["fits"] = an["fits"];
+      result["validity"] = an["validity"];
+    }
+    for (const auto& [m, jid] : c["jobs"]["compare"].items()) {
+      if (auto cm = summary(jid); !cm.is_null()) {
+        result["mixtures"][m] = {{"eps_mean", cm["eps"]["mean"]},
+                                 {"eps_std", cm["eps"]["std"]},
+                                 {"law", cm["law"]},
+                                 {"interface_in_band_fraction", cm["interface_in_band_fraction"]}};
+      }
+    }
+    c["result"] = result;
+    res.set_content(c.dump(2), "application/json");
+  });
   svr.Get("/v1/presets", [&](const httplib::Request&, httplib::Response& res) {
     json p = json::array(), s = json::array();
     for (const auto& x : dem_presets())

@@ -89,6 +89,19 @@ done
 check "cancelled within 5 s" cancelled "$s"
 check "metrics" 200 "$(code "${auth[@]}" "$url/v1/metrics")"
 
+# A whole campaign, shrunk to tiny cells and one replica: 10 intruder + 3 mixture dem jobs,
+# the analysis after the intruder jobs, a comparison after each mixture and the analysis.
+check "bad campaign" 400 "$(code "${auth[@]}" -X POST -d '{"preset":"paper","replicas":0}' "$url/v1/campaigns")"
+check "bad campaign override" 400 "$(code "${auth[@]}" -X POST -d '{"overrides":{"width_m":-1}}' "$url/v1/campaigns")"
+camp=$(curl -s "${auth[@]}" -X POST -d '{"preset":"paper","scale":"quick","replicas":1,"overrides":{"length_m":0.01,"height_m":0.05,"settle_s":0.05,"duration_s":0.05,"sample_every_s":0.01}}' "$url/v1/campaigns" | python3 -c 'import json,sys; print(json.load(sys.stdin)["id"])')
+for _ in $(seq 900); do
+  cs=$(curl -s "${auth[@]}" "$url/v1/campaigns/$camp" | python3 -c 'import json,sys; print(json.load(sys.stdin)["state"])')
+  [ "$cs" = running ] || break; sleep 0.5
+done
+check "campaign succeeded" succeeded "$cs"
+parts=$(curl -s "${auth[@]}" "$url/v1/campaigns/$camp" | python3 -c 'import json,sys; r=json.load(sys.stdin)["result"]; print("fits" in r, "validity" in r, sorted(r.get("mixtures", {})))')
+check "campaign result" "True True ['M1', 'M2', 'M3']" "$parts"
+
 kill -TERM $pid; wait $pid
 check "clean shutdown on SIGTERM" 0 $?
 echo "$passes passed, $fails failed"
