@@ -239,7 +239,20 @@ void JobQueue::worker_loop(int) {
       finished_wall_s_ += st.is_ok() ? wall : 0;
     }
     if (st.is_ok()) {
-      (void)db.set_state(job->id, "succeeded");
+      (void)db.transaction([&] {
+        for (auto f : ctx.fits) {
+          f.job_id = job->id;
+          if (auto s = db.add_fit(f); !s.is_ok()) return s;
+        }
+        for (auto v : ctx.validity) {
+          v.job_id = job->id;
+          if (auto s = db.add_validity(v); !s.is_ok()) return s;
+        }
+        for (const auto& [kind, path] : ctx.result_files) {
+          if (auto s = db.add_result_file(job->id, kind, path); !s.is_ok()) return s;
+        }
+        return db.set_state(job->id, "succeeded");
+      });
     } else if (st.code() == Code::kCancelled) {
       // Stopped by the daemon's shutdown: stays running, resumes next start. Stopped on request:
       // cancelled.

@@ -28,6 +28,11 @@ struct JobContext {
   const CancelToken* cancel = nullptr;
   ProgressSink progress;
   bool resumed = false;  // the job was running when the daemon stopped
+  // Filled by the executor on success; the worker stores them in the catalogue so that fits
+  // and validity ranges can be queried across jobs, and results found by job.
+  std::vector<storage::FitRow> fits;
+  std::vector<storage::ValidityRow> validity;
+  std::vector<std::pair<std::string, std::string>> result_files;  // kind, path
 };
 
 // Runs one job; returns ok, or the reason it failed (kCancelled when stopped on request).

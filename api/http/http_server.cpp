@@ -145,7 +145,29 @@ Status serve(const ServeConfig& cfg) {
     };
     std::ostringstream out, err;
     const int rc = cli::execute_scene(scene.value(), env, out, err);
-    if (rc == cli::kExitOk) return Status::ok();
+    if (rc == cli::kExitOk) {
+      for (const char* f : {"summary.json", "result.h5"}) {
+        ctx.result_files.emplace_back(f, ctx.job_dir + "/" + f);
+      }
+      if (job.kind == "analysis") {
+        // The fits and validity ranges go into the catalogue as rows, queryable across jobs.
+        const json summary = json::parse(out.str(), nullptr, false);
+        if (summary.is_object() && summary.contains("fits")) {
+          for (const auto& [law, f] : summary["fits"].items()) {
+            if (!f.contains("A")) continue;
+            ctx.fits.push_back({"", law, f["A"].get<double>(), f["A_err"].get<double>(),
+                                f["B"].get<double>(), f["B_err"].get<double>(),
+                                f["n_samples"].get<int>()});
+            const auto& v = summary["validity"][law];
+            if (v["I_lo"].is_number()) {
+              ctx.validity.push_back({"", law, v["I_lo"].get<double>(), v["I_hi"].get<double>(),
+                                      v["tolerance"].get<double>()});
+            }
+          }
+        }
+      }
+      return Status::ok();
+    }
     if (ctx.cancel && ctx.cancel->load()) return Status(Code::kCancelled, "cancelled");
     std::string why = err.str();
     while (!why.empty() && why.back() == '\n') why.pop_back();

@@ -101,6 +101,9 @@ done
 check "campaign succeeded" succeeded "$cs"
 parts=$(curl -s "${auth[@]}" "$url/v1/campaigns/$camp" | python3 -c 'import json,sys; r=json.load(sys.stdin)["result"]; print("fits" in r, "validity" in r, sorted(r.get("mixtures", {})))')
 check "campaign result" "True True ['M1', 'M2', 'M3']" "$parts"
+# The catalogue indexes every finished job's result files.
+indexed=$(python3 -c "import sqlite3; c=sqlite3.connect('$work/data/catalog.sqlite'); print(c.execute(\"select count(*) from jobs j where j.state='succeeded' and not exists (select 1 from result_files r where r.job_id=j.id and r.kind='result.h5')\").fetchone()[0])")
+check "result files indexed" 0 "$indexed"
 
 kill -TERM $pid; wait $pid
 check "clean shutdown on SIGTERM" 0 $?
