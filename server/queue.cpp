@@ -148,6 +148,8 @@ QueueStats JobQueue::stats() {
   }
   s.finished_jobs = finished_jobs_;
   s.finished_wall_s = finished_wall_s_;
+  s.particle_steps = particle_steps_;
+  s.shear_wall_s = shear_wall_s_;
   return s;
 }
 
@@ -237,6 +239,7 @@ void JobQueue::worker_loop(int) {
       cancels_.erase(job->id);
       finished_jobs_ += st.is_ok();
       finished_wall_s_ += st.is_ok() ? wall : 0;
+      if (st.is_ok()) particle_steps_ += ctx.particle_steps, shear_wall_s_ += ctx.shear_wall_s;
     }
     if (st.is_ok()) {
       (void)db.transaction([&] {

@@ -33,6 +33,8 @@ struct JobContext {
   std::vector<storage::FitRow> fits;
   std::vector<storage::ValidityRow> validity;
   std::vector<std::pair<std::string, std::string>> result_files;  // kind, path
+  double particle_steps = 0;  // dem jobs: particles x shear steps, for the throughput metric
+  double shear_wall_s = 0;
 };
 
 // Runs one job; returns ok, or the reason it failed (kCancelled when stopped on request).
@@ -48,6 +50,7 @@ struct QueueStats {
   std::map<std::string, long long> jobs_by_state;
   long long finished_jobs = 0;
   double finished_wall_s = 0;
+  double particle_steps = 0, shear_wall_s = 0;  // over finished dem jobs
 };
 
 class JobQueue {
@@ -91,6 +94,7 @@ class JobQueue {
   bool stopping_ = false;
   long long finished_jobs_ = 0;
   double finished_wall_s_ = 0;
+  double particle_steps_ = 0, shear_wall_s_ = 0;
   std::vector<std::thread> workers_;
 };
 

@@ -605,6 +605,8 @@ int run(int argc, const char* const* argv, std::ostream& out, std::ostream& err)
   servec->add_option("--workers", serve_cfg.workers, "jobs run at once (default 1)");
   servec->add_option("--threads-per-job", serve_cfg.threads_per_job,
                      "OpenMP threads of each job (default 1)");
+  servec->add_option("--max-queued", serve_cfg.max_queued,
+                     "queued jobs beyond which submissions get 503 (default 1000)");
   servec->add_option("--token-file", token_file,
                      "require 'Authorization: Bearer <token>' (token read from the file)");
   ClientArgs client;

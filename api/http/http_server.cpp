@@ -5,7 +5,6 @@
 
 #include <fstream>
 #include <iostream>
-#include <regex>
 #include <sstream>
 #include <thread>
 
@@ -47,9 +46,21 @@ json job_json(const storage::JobRecord& j) {
           {"attempts", j.attempts}};
 }
 
+// Job ids are "j" and campaign ids "c", then 13 decimal digits (creation time in ms) and 6 hex
+// digits; nothing else may name a folder.
+bool valid_ref(const std::string& id, char prefix) {
+  if (id.size() != 20 || id[0] != prefix) return false;
+  for (std::size_t i = 1; i < 20; ++i) {
+    const char c = id[i];
+    const bool ok =
+        i < 14 ? (c >= '0' && c <= '9') : ((c >= '0' && c <= '9') || (c >= 'a' && c <= 'f'));
+    if (!ok) return false;
+  }
+  return true;
+}
+
 bool valid_id(const std::string& id) {
-  static const std::regex re("^j[0-9]{13}[0-9a-f]{6}$");
-  return std::regex_match(id, re);
+  return valid_ref(id, 'j');
 }
 
 json openapi() {
@@ -148,6 +159,15 @@ Status serve(const ServeConfig& cfg) {
     if (rc == cli::kExitOk) {
       for (const char* f : {"summary.json", "result.h5"}) {
         ctx.result_files.emplace_back(f, ctx.job_dir + "/" + f);
+      }
+      if (job.kind == "dem") {
+        const json summary = json::parse(out.str(), nullptr, false);
+        if (summary.is_object() && summary.contains("run")) {
+          const auto& r = summary["run"];
+          const double rate = r.value("particle_steps_per_s", 0.0);
+          ctx.particle_steps = double(r.value("particles", 0)) * r.value("steps", 0.0);
+          ctx.shear_wall_s = rate > 0 ? ctx.particle_steps / rate : 0;
+        }
       }
       if (job.kind == "analysis") {
         // The fits and validity ranges go into the catalogue as rows, queryable across jobs.
@@ -422,8 +442,7 @@ Status serve(const ServeConfig& cfg) {
   });
   svr.Get(R"(/v1/campaigns/([^/]+))", [&](const httplib::Request& req, httplib::Response& res) {
     const std::string id = req.matches[1];
-    static const std::regex re("^c[0-9]{13}[0-9a-f]{6}$");
-    if (!std::regex_match(id, re))
+    if (!valid_ref(id, 'c'))
       return problem(res, 404, "not found", "no campaign with id '" + id + "'", "id");
     auto spec = queue.campaign_spec(id);
     if (!spec.is_ok()) return problem(res, 404, "not found", spec.status().message(), "id");
@@ -495,7 +514,11 @@ Status serve(const ServeConfig& cfg) {
       << "segscale_jobs_finished_total " << st.finished_jobs << "\n"
       << "# HELP segscale_job_wall_seconds_total Wall time of succeeded jobs since start.\n"
       << "# TYPE segscale_job_wall_seconds_total counter\nsegscale_job_wall_seconds_total "
-      << st.finished_wall_s << "\n";
+      << st.finished_wall_s << "\n"
+      << "# HELP segscale_particle_steps_per_second DEM throughput over the sheared phases of "
+         "finished jobs.\n# TYPE segscale_particle_steps_per_second gauge\n"
+      << "segscale_particle_steps_per_second "
+      << (st.shear_wall_s > 0 ? st.particle_steps / st.shear_wall_s : 0.0) << "\n";
     res.set_content(m.str(), "text/plain; version=0.0.4");
   });
   svr.Get("/v1/openapi.json", [&](const httplib::Request&, httplib::Response& res) {

@@ -66,7 +66,13 @@ Result<DemJobResult> run_dem_job(const DemScene& scene, int threads, const Cance
   const long long chunk =
       options.save_snapshot && options.snapshot_every_steps > 0 ? options.snapshot_every_steps : -1;
   while (!cell.finished()) {
-    if (auto st = cell.shear(cancel, progress, chunk); !st.is_ok()) return st;
+    if (auto st = cell.shear(cancel, progress, chunk); !st.is_ok()) {
+      // Stopped on request (or by the daemon's shutdown): keep the state reached, so a
+      // resumed run loses nothing.
+      if (st.code() == Code::kCancelled && options.save_snapshot)
+        (void)options.save_snapshot(cell.snapshot());
+      return st;
+    }
     if (chunk > 0 && !cell.finished()) {
       if (auto st = options.save_snapshot(cell.snapshot()); !st.is_ok()) return st;
     }

@@ -88,6 +88,8 @@ for _ in $(seq 50); do  # 5 s: a normal build stops in well under a second, a sa
 done
 check "cancelled within 5 s" cancelled "$s"
 check "metrics" 200 "$(code "${auth[@]}" "$url/v1/metrics")"
+rate=$(curl -s "${auth[@]}" "$url/v1/metrics" | awk '$1 == "segscale_particle_steps_per_second" {print ($2 > 0)}')
+check "throughput metric" 1 "$rate"
 
 # A whole campaign, shrunk to tiny cells and one replica: 10 intruder + 3 mixture dem jobs,
 # the analysis after the intruder jobs, a comparison after each mixture and the analysis.
@@ -107,5 +109,17 @@ check "result files indexed" 0 "$indexed"
 
 kill -TERM $pid; wait $pid
 check "clean shutdown on SIGTERM" 0 $?
+
+# A full queue refuses with 503 and Retry-After: one worker busy, one job queued, max 1.
+"$bin" serve --listen 127.0.0.1:$port --data "$work/full" --workers 1 --max-queued 1 > "$work/full.log" 2>&1 &
+pid=$!
+for _ in $(seq 100); do curl -s "$url/v1/health" > /dev/null && break; sleep 0.1; done
+for seed in 11 12; do
+  sed "s/\"seed\":6/\"seed\":$seed/" "$work/e.json" | curl -s -o /dev/null -X POST --data-binary @- "$url/v1/jobs"
+  sleep 0.5
+done
+full=$(sed 's/"seed":6/"seed":13/' "$work/e.json" | curl -s -o /dev/null -D - -X POST --data-binary @- "$url/v1/jobs" | tr -d '\r' | awk 'NR == 1 {c = $2} tolower($1) == "retry-after:" {r = $2} END {print c, r}')
+check "queue full" "503 30" "$full"
+kill -TERM $pid; wait $pid
 echo "$passes passed, $fails failed"
 [ "$fails" = 0 ]
