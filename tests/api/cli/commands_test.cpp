@@ -3,6 +3,8 @@
 
 #include <gtest/gtest.h>
 
+#include <unistd.h>
+
 #include <cstdio>
 #include <fstream>
 #include <nlohmann/json.hpp>
@@ -24,9 +26,11 @@ Outcome run_cli(std::vector<const char*> args) {
   return {rc, out.str(), err.str()};
 }
 
+// ctest runs each test in its own process, several at once: the pid keeps their files apart.
 std::string temp_file(const std::string& content) {
   static int n = 0;
-  const std::string path = ::testing::TempDir() + "scene_" + std::to_string(n++) + ".json";
+  const std::string path = ::testing::TempDir() + "scene_" + std::to_string(::getpid()) + "_" +
+                           std::to_string(n++) + ".json";
   std::ofstream(path) << content;
   return path;
 }
@@ -85,7 +89,7 @@ namespace segscale::cli {
 namespace {
 
 TEST(CliRunAnalyseCompare, ContinuumRunAndDemMixtureComparison) {
-  const std::string dir = ::testing::TempDir() + "cli_cm";
+  const std::string dir = ::testing::TempDir() + "cli_cm_" + std::to_string(::getpid());
   const auto scene = temp_file(R"({"kind":"continuum","phibar_s":0.25,"output_times_s":[0,5,10]})");
   const auto o = run_cli({"run", scene.c_str(), "--out", dir.c_str()});
   ASSERT_EQ(o.rc, kExitOk) << o.err;
@@ -94,7 +98,7 @@ TEST(CliRunAnalyseCompare, ContinuumRunAndDemMixtureComparison) {
   EXPECT_LT(j["mass_balance"]["max_relative_error"].get<double>(), 1e-12);
   EXPECT_TRUE(j["error"]["com_small_err_m"][2].get<double>() >= 0);
 
-  const std::string mix = ::testing::TempDir() + "cli_m2";
+  const std::string mix = ::testing::TempDir() + "cli_m2_" + std::to_string(::getpid());
   const auto m2 =
       temp_file(R"({"kind":"dem","preset":"M2","scale":"quick","overrides":{"length_m":0.01,
       "width_m":0.01,"height_m":0.03,"settle_s":0.1,"duration_s":0.05,"sample_every_s":0.01}})");
