@@ -35,11 +35,17 @@ segscale_cli_test(presets 0 presets)
 segscale_test(system_test engine/dem/system_test.cpp segscale_engine)
 segscale_test(shear_cell_test engine/dem/shear_cell_test.cpp segscale_engine)
 
-# Benchmarks: built with the project, run by hand or by tests/bench/*.sh, never by ctest.
-add_executable(dem_bench bench/dem_bench.cpp)
-target_link_libraries(dem_bench PRIVATE segscale_engine)
-target_include_directories(dem_bench PRIVATE ${PROJECT_SOURCE_DIR})
-set_target_properties(dem_bench PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})
+# Benchmarks: built with the project into the build folder, run by hand or by
+# tests/bench/*.sh, never by ctest.
+function(segscale_bench name)
+  add_executable(${name} bench/${name}.cpp)
+  target_link_libraries(${name} PRIVATE segscale_engine)
+  target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR})
+  set_target_properties(${name} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})
+endfunction()
+segscale_bench(dem_bench)
+segscale_bench(continuum_bench)
+segscale_bench(dem_error_bench)
 
 # segscale run end to end on a short L2 quick job, and a refusal with the stability reason.
 add_test(NAME cli.run_L2_quick_short
@@ -53,15 +59,7 @@ segscale_test(scaling_fit_test engine/analysis/scaling_fit_test.cpp segscale_eng
 segscale_test(profiles_test engine/analysis/profiles_test.cpp segscale_engine)
 segscale_test(dem_job_test server/jobs/dem_job_test.cpp segscale_api)
 segscale_test(segregation_model_test engine/continuum/segregation_model_test.cpp segscale_engine)
-add_executable(continuum_bench bench/continuum_bench.cpp)
-target_link_libraries(continuum_bench PRIVATE segscale_engine)
-target_include_directories(continuum_bench PRIVATE ${PROJECT_SOURCE_DIR})
-set_target_properties(continuum_bench PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})
 segscale_test(background_fit_test engine/analysis/background_fit_test.cpp segscale_engine)
-add_executable(dem_error_bench bench/dem_error_bench.cpp)
-target_link_libraries(dem_error_bench PRIVATE segscale_engine)
-target_include_directories(dem_error_bench PRIVATE ${PROJECT_SOURCE_DIR})
-set_target_properties(dem_error_bench PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})
 segscale_test(catalog_test storage/catalog_test.cpp segscale_storage SQLite::SQLite3)
 segscale_test(h5_document_test storage/h5_document_test.cpp segscale_storage)
 segscale_test(snapshot_file_test storage/snapshot_file_test.cpp segscale_storage)

@@ -29,7 +29,7 @@ std::vector<ScalingSample> synthetic(Law law, double A, double B, double noise, 
       s.shear_rate_per_s = std::pow(10.0, -1 + 3 * u(rng));
       s.inertial_number = s.shear_rate_per_s * s.dbar_m / std::sqrt(s.pressure_pa / 2500);
       double x, y_unused;
-      s.w_seg_mps = 1;  // placeholder to get x
+      s.w_seg_mps = 1;  // any positive value: law_xy needs one to return the law's x
       law_xy(law, s, x, y_unused);
       const double model = A * std::pow(R - 1, B) * x;
       const double scale = law == Law::kInertial ? std::sqrt(9.81 * s.dbar_m) : 1.0;
