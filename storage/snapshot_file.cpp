@@ -27,7 +27,8 @@ class Writer {
   template <class T>
   void vec(const std::vector<T>& v) {
     pod<std::uint64_t>(v.size());
-    buf_.append(reinterpret_cast<const char*>(v.data()), v.size() * sizeof(T));
+    // An empty vector's data() may be null, which memcpy and append must never see.
+    if (!v.empty()) buf_.append(reinterpret_cast<const char*>(v.data()), v.size() * sizeof(T));
   }
   void str(const std::string& s) {
     pod<std::uint64_t>(s.size());
@@ -54,7 +55,7 @@ class Reader {
     pod(n);
     need(n * sizeof(T));
     v.resize(n);
-    std::memcpy(v.data(), b_.data() + pos_, n * sizeof(T));
+    if (n) std::memcpy(v.data(), b_.data() + pos_, n * sizeof(T));
     pos_ += n * sizeof(T);
   }
   void str(std::string& s) {
