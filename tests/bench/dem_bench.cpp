@@ -51,6 +51,15 @@ void write_reference(const std::string& dir, const dem::ShearCell& cell, long lo
     }
   }
   const double skin = cell.system().snapshot().skin_m;
+  // Identical in both inputs: time step, groups, gravity, integration, the moving lid, the run.
+  auto run_section = [&](std::ostream& in) {
+    in << "timestep " << s.dt_s << "\n"
+       << "group free type 1 2\ngroup lid type 4\n"
+       << "fix gravi free gravity " << s.gravity_mps2 << " vector 0.0 0.0 -1.0\n"
+       << "fix integr free nve/sphere\n"
+       << "fix lidmove lid move linear " << s.u0_mps << " 0.0 0.0\n"
+       << "thermo 1000\nrun " << steps << "\n";
+  };
   {
     std::ofstream in(dir + "/in.liggghts");
     in << "atom_style granular\natom_modify map array\nboundary p p f\nnewton off\n"
@@ -68,15 +77,8 @@ void write_reference(const std::string& dir, const dem::ShearCell& cell, long lo
     in << "\nfix m5 all property/global coefficientFriction peratomtypepair 4";
     for (int k = 0; k < 16; ++k) in << " " << s.friction;
     in << "\npair_style gran model hooke/stiffness tangential history limitForce on\n"
-          "pair_coeff * *\n"
-       << "timestep " << s.dt_s << "\n"
-       << "group free type 1 2\ngroup lid type 4\n"
-          "fix gravi free gravity "
-       << s.gravity_mps2
-       << " vector 0.0 0.0 -1.0\n"
-          "fix integr free nve/sphere\n"
-       << "fix lidmove lid move linear " << s.u0_mps << " 0.0 0.0\n"
-       << "thermo 1000\nrun " << steps << "\n";
+          "pair_coeff * *\n";
+    run_section(in);
   }
   {
     std::ofstream in(dir + "/in.lammps");
@@ -85,15 +87,8 @@ void write_reference(const std::string& dir, const dem::ShearCell& cell, long lo
           "read_data lammps.data\n"
        << "neighbor " << skin << " bin\nneigh_modify delay 0\n"
        << "pair_style gran/hooke/history " << s.kn_npm << " " << s.kt_npm << " " << s.gamma_n << " "
-       << s.gamma_t << " " << s.friction << " 1\npair_coeff * *\n"
-       << "timestep " << s.dt_s << "\n"
-       << "group free type 1 2\ngroup lid type 4\n"
-          "fix gravi free gravity "
-       << s.gravity_mps2
-       << " vector 0.0 0.0 -1.0\n"
-          "fix integr free nve/sphere\n"
-       << "fix lidmove lid move linear " << s.u0_mps << " 0.0 0.0\n"
-       << "thermo 1000\nrun " << steps << "\n";
+       << s.gamma_t << " " << s.friction << " 1\npair_coeff * *\n";
+    run_section(in);
   }
 }
 
