@@ -39,5 +39,10 @@ add_subdirectory(storage)
 add_subdirectory(server)
 add_subdirectory(api)
 
+include(GNUInstallDirs)
+install(TARGETS segscale RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+install(FILES deploy/segscale.conf DESTINATION ${CMAKE_INSTALL_SYSCONFDIR}/segscale)
+install(FILES README.md deploy/segscale.service DESTINATION ${CMAKE_INSTALL_DOCDIR})
+
 enable_testing()
 add_subdirectory(tests)

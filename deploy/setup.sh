@@ -9,6 +9,11 @@
 #   SEGSCALE_SANITIZE    ON to build with AddressSanitizer + UndefinedBehaviorSanitizer
 #   SEGSCALE_SKIP_APT    1 to skip the package step (e.g. inside a prepared image)
 #   SEGSCALE_REFERENCE   1 to also install LIGGGHTS and LAMMPS (only the benchmarks need them)
+#   SEGSCALE_RUNTIME     1 to install only what the built binary needs to run, and build nothing
+#                        (the container image's runtime stage)
+#
+# `bash deploy/setup.sh --print-runtime-packages` lists those runtime packages; a test checks
+# that they cover every shared library the binary links.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -20,6 +25,18 @@ packages=(
 )
 if [ "${SEGSCALE_REFERENCE:-0}" = 1 ]; then
   packages+=(liggghts lammps)
+fi
+# What `segscale` links at run time (Debian 12 names), plus curl for the image's health check.
+runtime_packages=(
+  libstdc++6 libgomp1 libhdf5-103-1 libsqlite3-0 libsundials-cvode6 libcpp-httplib0.11 libssl3
+  libbrotli1 zlib1g ca-certificates curl
+)
+if [ "${1:-}" = --print-runtime-packages ]; then
+  printf '%s\n' "${runtime_packages[@]}"
+  exit 0
+fi
+if [ "${SEGSCALE_RUNTIME:-0}" = 1 ]; then
+  packages=("${runtime_packages[@]}")
 fi
 
 if [ "${SEGSCALE_SKIP_APT:-0}" != 1 ]; then
@@ -35,6 +52,8 @@ if [ "${SEGSCALE_SKIP_APT:-0}" != 1 ]; then
     DEBIAN_FRONTEND=noninteractive "${sudo_cmd[@]}" apt-get install -y -q --no-install-recommends "${missing[@]}"
   fi
 fi
+
+[ "${SEGSCALE_RUNTIME:-0}" = 1 ] && exit 0
 
 build_dir="${SEGSCALE_BUILD_DIR:-build}"
 cmake -S . -B "$build_dir" -G Ninja \

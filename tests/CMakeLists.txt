@@ -68,3 +68,8 @@ segscale_test(result_h5_test api/json/result_h5_test.cpp segscale_api)
 # The daemon end to end over loopback (real process, kill -9 and restart included).
 add_test(NAME daemon.e2e COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/api/http/daemon_e2e.sh $<TARGET_FILE:segscale>)
 set_tests_properties(daemon.e2e PROPERTIES LABELS e2e TIMEOUT 900 ENVIRONMENT OMP_WAIT_POLICY=PASSIVE)
+
+# The container image's and systemd unit's steps, without Docker or systemd (deploy/).
+add_test(NAME deploy.image_steps
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/deploy/image_steps_test.sh ${PROJECT_SOURCE_DIR} ${CMAKE_BINARY_DIR})
+set_tests_properties(deploy.image_steps PROPERTIES LABELS e2e TIMEOUT 120)

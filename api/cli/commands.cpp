@@ -600,15 +600,30 @@ int run(int argc, const char* const* argv, std::ostream& out, std::ostream& err)
   api::ServeConfig serve_cfg;
   std::string listen = "127.0.0.1:8080", token_file;
   auto* servec = app.add_subcommand("serve", "the daemon: REST API over a persistent job queue");
-  servec->add_option("--listen", listen, "HOST:PORT (default 127.0.0.1:8080)");
-  servec->add_option("--data", serve_cfg.data_dir, "data folder (default ./segscale-data)");
-  servec->add_option("--workers", serve_cfg.workers, "jobs run at once (default 1)");
-  servec->add_option("--threads-per-job", serve_cfg.threads_per_job,
-                     "OpenMP threads of each job (default 1)");
-  servec->add_option("--max-queued", serve_cfg.max_queued,
-                     "queued jobs beyond which submissions get 503 (default 1000)");
-  servec->add_option("--token-file", token_file,
-                     "require 'Authorization: Bearer <token>' (token read from the file)");
+  // Operators configure the daemon three ways: flags win over a config file ([serve] section,
+  // key = value, deploy/segscale.conf), which wins over SEGSCALE_* environment variables.
+  // CLI11 reads config files at the top level only; serve falls through to it, and the file's
+  // [serve] section holds the daemon's options.
+  app.set_config("--config", "", "read options from a file ([serve] section: key = value)");
+  servec->fallthrough();
+  servec->add_option("--listen", listen, "HOST:PORT (default 127.0.0.1:8080)")
+      ->envname("SEGSCALE_LISTEN");
+  servec->add_option("--data", serve_cfg.data_dir, "data folder (default ./segscale-data)")
+      ->envname("SEGSCALE_DATA");
+  servec->add_option("--workers", serve_cfg.workers, "jobs run at once (default 1)")
+      ->envname("SEGSCALE_WORKERS");
+  servec
+      ->add_option("--threads-per-job", serve_cfg.threads_per_job,
+                   "OpenMP threads of each job (default 1)")
+      ->envname("SEGSCALE_THREADS_PER_JOB");
+  servec
+      ->add_option("--max-queued", serve_cfg.max_queued,
+                   "queued jobs beyond which submissions get 503 (default 1000)")
+      ->envname("SEGSCALE_MAX_QUEUED");
+  servec
+      ->add_option("--token-file", token_file,
+                   "require 'Authorization: Bearer <token>' (token read from the file)")
+      ->envname("SEGSCALE_TOKEN_FILE");
   ClientArgs client;
   std::map<std::string, CLI::App*> verbs;
   for (const auto& [name, help] : std::vector<std::pair<std::string, std::string>>{

@@ -74,25 +74,104 @@ void System::initialise() {
     compute_forces<false>(nullptr);
 }
 
-bool System::needs_rebuild() const {
+// The list stays valid while no pair has closed the skin: |dr_i - dr_j| < skin for every pair
+// (dr: displacement since the rebuild). Testing max |dr| < skin/2 is the usual sufficient
+// condition, but in a shear cell the grains under the lid all travel at nearly u0, so it fires
+// every few steps although neighbours hardly move relative to each other. Here each horizontal
+// layer (at least a cut-off thick, so ordinary pairs span adjacent layers only) has its mean
+// streamwise displacement U_a, and dev_i = |dr_i - U_a x|. For i in layer a and j in layer b,
+// |dr_i - dr_j| <= dev_i + dev_j + |U_a - U_b|, so the list is valid while that bound stays
+// below the skin for a == b, adjacent layers, and the layers a big particle's pairs reach. On
+// the quick cell this cuts rebuilds several-fold; it is exact, not a heuristic.
+bool System::needs_rebuild() {
   const auto& p = st_.p;
-  const double lim = 0.25 * st_.skin_m * st_.skin_m;  // half the skin, squared
-  std::vector<char> moved(std::max(1, threads_), 0);
-  parallel_ranges(threads_, p.size(), [&](int t, std::size_t b, std::size_t e) {
+  const std::size_t n = p.size();
+  if (n == 0) return false;
+  const std::size_t nl = layer_sum_.size();
+  std::fill(layer_sum_.begin(), layer_sum_.end(), 0.0);
+  std::fill(layer_n_.begin(), layer_n_.end(), 0);
+  // Serial: a fixed summation order, so the decision (and the trajectory) never depends on the
+  // thread count's scheduling.
+  for (std::size_t i = 0; i < n; ++i) {
+    layer_sum_[layer_[i]] += min_image(p.x[i] - st_.ref_x[i], length_m_);
+    ++layer_n_[layer_[i]];
+  }
+  for (std::size_t a = 0; a < nl; ++a) layer_u_[a] = layer_n_[a] ? layer_sum_[a] / layer_n_[a] : 0;
+  layer_dev_.resize(std::max(1, threads_));
+  parallel_ranges(threads_, n, [&](int t, std::size_t b, std::size_t e) {
+    auto& dev = layer_dev_[t];
+    dev.assign(nl, 0.0);
     for (std::size_t i = b; i < e; ++i) {
-      const double dx = min_image(p.x[i] - st_.ref_x[i], length_m_);
+      const auto a = layer_[i];
+      const double dx = min_image(p.x[i] - st_.ref_x[i], length_m_) - layer_u_[a];
       const double dy = min_image(p.y[i] - st_.ref_y[i], width_m_);
       const double dz = p.z[i] - st_.ref_z[i];
-      if (dx * dx + dy * dy + dz * dz > lim) {
-        moved[t] = 1;
-        return;
-      }
+      dev[a] = std::max(dev[a], dx * dx + dy * dy + dz * dz);
     }
   });
-  for (char m : moved) {
-    if (m) return true;
+  auto& md = layer_dev_[0];
+  for (std::size_t t = 1; t < layer_dev_.size(); ++t) {
+    for (std::size_t a = 0; a < nl; ++a) md[a] = std::max(md[a], layer_dev_[t][a]);
+  }
+  for (auto& v : md) v = std::sqrt(v);
+  const double skin = st_.skin_m;
+  auto closes = [&](int a, int b) {
+    return md[a] + md[b] + std::abs(layer_u_[a] - layer_u_[b]) >= skin;
+  };
+  const int ng = int(nl) - 1;  // geometric layers; the last index is the lid
+  for (int a = 0; a < ng; ++a) {
+    if (closes(a, a) || (a + 1 < ng && closes(a, a + 1))) return true;
+  }
+  if (lid_lo_ <= lid_hi_) {
+    for (int b = std::max(0, lid_lo_ - 1); b <= std::min(ng - 1, lid_hi_ + 1); ++b) {
+      if (closes(ng, b)) return true;
+    }
+  }
+  for (const auto& [i, reach] : big_) {
+    const int a = layer_[i];
+    for (int b = std::max(0, a - reach); b <= std::min(ng - 1, a + reach); ++b) {
+      if (closes(a, b)) return true;
+    }
+    if (lid_lo_ <= a + reach && a - reach <= lid_hi_ && closes(a, ng)) return true;
   }
   return false;
+}
+
+void System::assign_layers() {
+  const auto& p = st_.p;
+  const std::size_t n = p.size();
+  layer_.assign(n, 0);
+  big_.clear();
+  double zmin = INFINITY, zmax = -INFINITY;
+  for (std::size_t i = 0; i < n; ++i)
+    zmin = std::min(zmin, st_.ref_z[i]), zmax = std::max(zmax, st_.ref_z[i]);
+  layer_dz_m_ = 2 * st_.r_cell_m + st_.skin_m;
+  const double extent = (zmax - zmin) / layer_dz_m_;
+  const int nl = std::isfinite(extent) && extent < 1e5 && layer_dz_m_ > 0 ? int(extent) + 1 : 1;
+  lid_lo_ = nl, lid_hi_ = -1;
+  for (std::size_t i = 0; i < n; ++i) {
+    const double f = (st_.ref_z[i] - zmin) / layer_dz_m_;
+    layer_[i] = f > 0 && f < nl ? std::int32_t(f) : (f >= nl ? nl - 1 : 0);
+    if (p.role[i] == Role::kTopWall) {
+      // The lid is rigid: its particles never move relative to each other, so they form a
+      // group of their own (U = the lid's drift, dev = 0 but for rounding), tested against
+      // the geometric layers its pairs reach. Mixed into a layer of grains, the lid's slip
+      // over the grains below it would count as scatter within the layer.
+      lid_lo_ = std::min(lid_lo_, int(layer_[i])), lid_hi_ = std::max(lid_hi_, int(layer_[i]));
+      layer_[i] = nl;
+      continue;
+    }
+    if (p.radius[i] > st_.r_cell_m) {
+      const int reach = int(std::ceil((p.radius[i] + st_.r_cell_m + st_.skin_m) / layer_dz_m_));
+      big_.emplace_back(std::int32_t(i), reach);
+    }
+  }
+  layer_sum_.assign(nl + 1, 0), layer_u_.assign(nl + 1, 0), layer_n_.assign(nl + 1, 0);
+}
+
+void System::restore(const SystemState& s) {
+  st_ = s;
+  if (st_.ref_z.size() == st_.p.size()) assign_layers();
 }
 
 void System::rebuild() {
@@ -104,6 +183,7 @@ void System::rebuild() {
   }
   st_.ref_x = p.x, st_.ref_y = p.y, st_.ref_z = p.z;
   ++st_.rebuilds;
+  assign_layers();
 
   const double r_cell = st_.r_cell_m;
   auto is_big = [&](std::size_t i) { return p.radius[i] > r_cell; };

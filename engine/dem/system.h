@@ -100,8 +100,8 @@ class System {
   // Viscous drag -m v / tau on free particles (preparation only); tau <= 0 turns it off.
   void set_drag(double tau_s) { st_.drag_tau_s = tau_s; }
   void set_threads(int n) { threads_ = n < 1 ? 1 : n; }
-  // Verlet skin; the list is rebuilt when a particle has moved half of it. Set before
-  // initialise().
+  // Verlet skin; the list is rebuilt before any pair can have closed it (see needs_rebuild). Set
+  // before initialise().
   void set_skin(double skin_m) { st_.skin_m = skin_m; }
 
   // Builds the list and evaluates forces at the current positions; call before step().
@@ -128,11 +128,12 @@ class System {
   double spring_energy() const;
 
   SystemState snapshot() const { return st_; }
-  void restore(const SystemState& s) { st_ = s; }
+  void restore(const SystemState& s);
 
  private:
   void rebuild();
-  bool needs_rebuild() const;
+  bool needs_rebuild();
+  void assign_layers();
   template <bool kTangential>
   void compute_forces(PlaneForces* planes);
 
@@ -147,6 +148,16 @@ class System {
   bool diverged_ = false;
   // Per-thread scratch for the force reduction (never part of the state: recomputed each step).
   std::vector<std::vector<double>> scratch_;
+  // Horizontal layers of the rebuild test, by each particle's position at the last rebuild
+  // (derived from the state, so restore() recomputes them). big_ lists the particles larger
+  // than the cells are sized for, with the number of layers their pairs may span.
+  double layer_dz_m_ = 1;
+  std::vector<std::int32_t> layer_;
+  std::vector<std::pair<std::int32_t, int>> big_;
+  int lid_lo_ = 0, lid_hi_ = -1;  // geometric layers the lid's particles sit in
+  std::vector<double> layer_sum_, layer_u_;
+  std::vector<int> layer_n_;
+  std::vector<std::vector<double>> layer_dev_;  // per thread, per layer
 };
 
 }  // namespace segscale::dem

@@ -11,6 +11,7 @@
 #include <chrono>
 #include <cmath>
 #include <filesystem>
+#include <fstream>
 #include <sstream>
 #include <thread>
 
@@ -86,10 +87,17 @@ TEST(H5Document, SigkillDuringWritesLeavesAReadableFileAndAConsistentCatalogue) 
         return c.add_result_file(id, "h5", file);
       });
       if (!st.is_ok()) _exit(4);
+      if (i == 2) std::ofstream(dir + "two-written") << i;
     }
   }
-  // Let it write a few versions, then kill it at an arbitrary point.
-  std::this_thread::sleep_for(std::chrono::milliseconds(700));
+  // Let it write a few versions (however slow the machine or the sanitizer build: a fixed
+  // sleep was too short under ASan on a loaded CI machine), then kill it mid-write.
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(120);
+  while (!std::filesystem::exists(dir + "two-written") &&
+         std::chrono::steady_clock::now() < deadline) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  std::this_thread::sleep_for(std::chrono::milliseconds(150));
   ASSERT_EQ(kill(child, SIGKILL), 0);
   int status = 0;
   waitpid(child, &status, 0);

@@ -3,6 +3,8 @@
 // and a scene paying only for what it needs.
 #include "engine/dem/shear_cell.h"
 
+#include "engine/dem/geometry.h"
+
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -98,6 +100,46 @@ TEST(ShearCell, SnapshotThenRestoreGivesTheSameTrajectoryBitForBit) {
   ASSERT_EQ(a.outputs().intruder.size(), b.outputs().intruder.size());
   EXPECT_EQ(a.outputs().intruder.back().z_m, b.outputs().intruder.back().z_m);
   EXPECT_EQ(a.outputs().samples.back().plane_fz_n, b.outputs().samples.back().plane_fz_n);
+}
+
+// The rebuild test measures displacements against each layer's mean streamwise drift (the lid
+// drags the top of the column at u0, and testing absolute displacements rebuilt the list every
+// few steps). Its bound is meant to be exact: no touching pair may ever be missing from the
+// list. Checked against an all-pairs search after every step of sheared flow, with a big
+// intruder (whose pairs span several layers) in the cell.
+TEST(ShearCell, NeighbourListNeverMissesATouchingPair) {
+  auto s = small_cell("L2");
+  s.intruder_start_z_frac = 0.8;  // in the fast-sheared layers under the lid
+  ShearCell cell(s, 2);
+  ASSERT_TRUE(cell.prepare(nullptr, {}).is_ok());
+  const auto& sys = cell.system();
+  const auto& p = sys.particles();
+  const long long r0 = sys.rebuilds();
+  int checked_contacts = 0;
+  const int steps = 600;
+  for (int step = 0; step < steps; ++step) {
+    ASSERT_TRUE(cell.shear(nullptr, {}, 1).is_ok());
+    const auto& nl = sys.neighbors();
+    for (std::size_t i = 0; i < p.size(); ++i) {
+      for (std::size_t j = i + 1; j < p.size(); ++j) {
+        if (is_wall(p.role[i]) && is_wall(p.role[j])) continue;
+        const double dx = min_image(p.x[i] - p.x[j], sys.length());
+        const double dy = min_image(p.y[i] - p.y[j], sys.width());
+        const double dz = p.z[i] - p.z[j];
+        const double r = p.radius[i] + p.radius[j];
+        if (dx * dx + dy * dy + dz * dz >= r * r) continue;
+        ++checked_contacts;
+        bool listed = false;
+        for (auto k = nl.start[i]; k < nl.start[i + 1] && !listed; ++k)
+          listed = std::size_t(nl.partner[k]) == j;
+        for (auto k = nl.start[j]; k < nl.start[j + 1] && !listed; ++k)
+          listed = std::size_t(nl.partner[k]) == i;
+        ASSERT_TRUE(listed) << "touching pair " << i << "-" << j << " missing at step " << step;
+      }
+    }
+  }
+  EXPECT_GT(checked_contacts, steps * 200);  // about 650 grains in a dense bed: ~340 contacts
+  EXPECT_GT(sys.rebuilds() - r0, 0);         // the list did have to be rebuilt under shear
 }
 
 TEST(ShearCell, SameSeedSameRunAndAnotherSeedAnotherPacking) {
