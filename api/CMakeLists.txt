@@ -4,6 +4,7 @@ add_library(segscale_api
   json/result_json.cpp
   json/result_h5.cpp
   cli/commands.cpp
+  cli/report.cpp
   http/http_server.cpp
 )
 find_package(PkgConfig REQUIRED)

@@ -16,6 +16,7 @@
 #include <set>
 #include <thread>
 
+#include "api/cli/report.h"
 #include "api/http/http_server.h"
 
 #include "api/json/result_h5.h"
@@ -561,6 +562,60 @@ int cmd_client(const std::string& verb, const ClientArgs& a, std::ostream& out, 
   }
 }
 
+// report: the campaign's table and figures; with --wait, first a progress line until it ends.
+int cmd_report(const ClientArgs& a, const std::string& plot_dir, bool wait, std::ostream& out,
+               std::ostream& err) {
+  std::string body;
+  const std::string path = "/v1/campaigns/" + a.id;
+  json c;
+  const bool tty = isatty(2);
+  const auto t0 = std::chrono::steady_clock::now();
+  for (int polls = 0;; ++polls) {
+    const int st = http_call(a, "GET", path, "", body, err);
+    if (st != 200) return client_result(st, body, out, err), kExitInvalid;
+    c = json::parse(body);
+    const std::string state = c.value("state", "");
+    if (!wait || state != "running") break;
+    const auto& pr = c["progress"];
+    const double el = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    // A terminal gets one updating line; a log gets a line a minute.
+    if (tty || polls % 30 == 0) {
+      err << (tty ? "\r" : "") << "segscale: campaign " << a.id << ": " << pr.value("succeeded", 0)
+          << "/" << pr.value("total", 0) << " jobs done, " << std::fixed << std::setprecision(0)
+          << el << " s" << std::defaultfloat << (tty ? "   " : "\n") << std::flush;
+    }
+    std::this_thread::sleep_for(std::chrono::seconds(2));
+  }
+  if (wait && tty) err << "\n";
+  ReportInputs in;
+  in.campaign = c;
+  std::vector<std::string> ids;
+  const json jobs = c.value("jobs", json::object());
+  const json mixtures = jobs.value("mixture", json::object()),
+             compares = jobs.value("compare", json::object());
+  for (const auto& id : jobs.value("intruder", json::array())) ids.push_back(id);
+  for (const auto& [k, id] : mixtures.items()) ids.push_back(id);
+  for (const auto& [k, id] : compares.items()) ids.push_back(id);
+  if (jobs.contains("analysis")) ids.push_back(jobs["analysis"]);
+  for (const auto& id : ids) {
+    if (http_call(a, "GET", "/v1/jobs/" + id + "/result", "", body, err) != 200) continue;
+    try {
+      in.result[id] = json::parse(body);
+    } catch (const json::parse_error&) {
+    }
+  }
+  const auto ro = write_report(in, plot_dir, out);
+  for (const auto& p : ro.plots) err << "segscale: wrote " << p << "\n";
+  if (!ro.plot_problem.empty()) err << "segscale: plots: " << ro.plot_problem << "\n";
+  if (c.value("state", "") == "failed") {
+    for (const auto& [id, st] : c["states"].items()) {
+      if (st != "succeeded") err << "segscale: job " << id << " " << st.get<std::string>() << "\n";
+    }
+    return kExitJobFailed;
+  }
+  return kExitOk;
+}
+
 int cmd_presets(std::ostream& out) {
   for (const auto& p : dem_presets()) out << p.name << "\t" << p.description << "\n";
   out << "\nscales:\n";
@@ -625,6 +680,8 @@ int run(int argc, const char* const* argv, std::ostream& out, std::ostream& err)
                    "require 'Authorization: Bearer <token>' (token read from the file)")
       ->envname("SEGSCALE_TOKEN_FILE");
   ClientArgs client;
+  std::string report_dir = "segscale-report";
+  bool report_wait = false;
   std::map<std::string, CLI::App*> verbs;
   for (const auto& [name, help] : std::vector<std::pair<std::string, std::string>>{
            {"submit", "submit a scene file or a preset to the daemon"},
@@ -633,7 +690,8 @@ int run(int argc, const char* const* argv, std::ostream& out, std::ostream& err)
            {"result", "a job's summary JSON"},
            {"cancel", "cancel a job"},
            {"list", "list jobs"},
-           {"campaign", "submit the paper's whole study (--preset paper --scale quick|paper)"}}) {
+           {"campaign", "submit the paper's whole study (--preset paper --scale quick|paper)"},
+           {"report", "a campaign's table beside the paper's values, and its figures (gnuplot)"}}) {
     auto* v = app.add_subcommand(name, help);
     v->add_option("--server", client.server, "daemon URL (default http://127.0.0.1:8080)");
     v->add_option("--token", client.token, "bearer token");
@@ -644,6 +702,10 @@ int run(int argc, const char* const* argv, std::ostream& out, std::ostream& err)
       v->add_option("--preset", client.scene.preset, "the study: paper");
       v->add_option("--scale", client.scene.scale, "quick (default) or paper");
       v->add_option("--replicas", client.replicas, "replicas of each intruder case (default 5)");
+    } else if (name == "report") {
+      v->add_option("id", client.id, "campaign id")->required();
+      v->add_option("--out", report_dir, "folder for the figures (default segscale-report)");
+      v->add_flag("--wait", report_wait, "wait until the campaign ends, showing progress");
     } else if (name == "list") {
       v->add_option("--state", client.state, "only jobs in this state");
       v->add_option("--limit", client.limit, "at most this many (default 100)");
@@ -682,6 +744,7 @@ int run(int argc, const char* const* argv, std::ostream& out, std::ostream& err)
     if (*presets) return cmd_presets(out);
     if (*runc) return cmd_run(run_args, out, err);
     for (const auto& [name, v] : verbs) {
+      if (*v && name == "report") return cmd_report(client, report_dir, report_wait, out, err);
       if (*v) return cmd_client(name, client, out, err);
     }
     if (*servec) {

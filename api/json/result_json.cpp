@@ -234,7 +234,23 @@ json study_json(const analysis::StudyResult& s) {
                       {"tolerance", lr.validity.tolerance},
                       {"bins", bins}};
   }
-  return {{"kind", "analysis"}, {"samples", s.samples}, {"fits", fits}, {"validity", validity}};
+  // The pooled samples, for the scaling-collapse plot; NaN (a sample a law cannot use) as null.
+  auto arr = [](const std::vector<double>& v) {
+    json a = json::array();
+    for (double x : v) a.push_back(std::isfinite(x) ? json(x) : json(nullptr));
+    return a;
+  };
+  json points = {{"size_ratio", arr(s.size_ratio)}, {"inertial_number", arr(s.inertial_number)}};
+  for (const auto& [law, lr] : s.laws) {
+    if (lr.fitted)
+      points[analysis::law_name(law)] = {
+          {"x", arr(lr.x)}, {"y", arr(lr.y)}, {"relative_error", arr(lr.rel_err)}};
+  }
+  return {{"kind", "analysis"},
+          {"samples", s.samples},
+          {"fits", fits},
+          {"validity", validity},
+          {"points", points}};
 }
 
 bool intruder_run_from_summary(const json& j, analysis::IntruderRun& out) {

@@ -1,5 +1,7 @@
 #include "engine/analysis/study.h"
 
+#include <cmath>
+
 namespace segscale::analysis {
 
 std::vector<ScalingSample> pool_samples(const std::vector<IntruderRun>& runs) {
@@ -27,7 +29,11 @@ StudyResult analyse_study(const std::vector<IntruderRun>& runs, const ValidityOp
   const auto samples = pool_samples(runs);
   out.samples = int(samples.size());
   std::vector<double> I;
-  for (const auto& s : samples) I.push_back(s.inertial_number);
+  for (const auto& s : samples) {
+    I.push_back(s.inertial_number);
+    out.size_ratio.push_back(s.size_ratio);
+  }
+  out.inertial_number = I;
   for (const Law law : {Law::kPressure, Law::kInertial, Law::kStress}) {
     LawResult lr;
     auto fit = fit_law(law, samples);
@@ -36,7 +42,13 @@ StudyResult analyse_study(const std::vector<IntruderRun>& runs, const ValidityOp
     } else {
       lr.fitted = true;
       lr.fit = fit.value();
-      lr.validity = validity_range(I, relative_errors(law, lr.fit, samples), opt);
+      lr.rel_err = relative_errors(law, lr.fit, samples);
+      lr.validity = validity_range(I, lr.rel_err, opt);
+      for (const auto& smp : samples) {
+        double x = NAN, y = NAN;
+        if (!law_xy(law, smp, x, y)) x = y = NAN;
+        lr.x.push_back(x), lr.y.push_back(y);
+      }
     }
     out.laws[law] = lr;
   }

@@ -23,11 +23,15 @@ struct LawResult {
   std::string why_not;  // when not fitted
   FitResult fit;
   Validity validity;
+  // Per pooled sample (NaN where the sample cannot enter the law): the law's x and y and the
+  // relative error (w_DEM - w_model) / w_DEM; for the scaling-collapse plot (paper Fig. 5).
+  std::vector<double> x, y, rel_err;
 };
 
 struct StudyResult {
   std::map<Law, LawResult> laws;
   int samples = 0;
+  std::vector<double> size_ratio, inertial_number;  // per pooled sample
 };
 
 std::vector<ScalingSample> pool_samples(const std::vector<IntruderRun>& runs);

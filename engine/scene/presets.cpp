@@ -34,7 +34,8 @@ std::string describe(const Case& c) {
                   c.ds_mm, c.dl_mm, r);
   } else if (c.intruder == Intruder::kLarge) {
     std::snprintf(buf, sizeof buf,
-                  "large intruder %.2f mm in %.2f mm bulk, R = %.2f, starts at z* = 0.45, rises",
+                  "large intruder %.2f mm in %.2f mm bulk, R = %.2f, starts at z* = 0.45 (quick: "
+                  "0.8), rises",
                   c.dl_mm, c.ds_mm, r);
   } else {
     std::snprintf(buf, sizeof buf,
@@ -60,8 +61,9 @@ const std::vector<NamedDescription>& dem_scales() {
       {"paper",
        "the paper's cell (30 x 10 x 75 mm), Table II parameters, dt = 1e-6 s, 10 s of shear"},
       {"quick",
-       "15 x 10 x 75 mm cell, springs 100x softer (kn = 8.1e3 N/m), dt auto, 2 s of shear: "
-       "same column height, drive and I-range, minutes on 2 cores"},
+       "12 x 10 x 75 mm cell, springs 100x softer (kn = 8.1e3 N/m), dt auto, 1.5 s of shear, "
+       "large intruders start at z* = 0.8: same column height, drive and I-range, minutes on "
+       "2 cores"},
   };
   return list;
 }
@@ -87,13 +89,17 @@ Result<DemScene> dem_preset(const std::string& name, const std::string& scale) {
   s.intruder_start_z_frac =
       c->intruder == Intruder::kSmall ? 0.9 : (c->intruder == Intruder::kLarge ? 0.45 : 0);
   if (scale == "quick") {
-    s.length_m = 0.015;
+    // README "Presets and scales" says why each reduction keeps the physics asked about.
+    s.length_m = 0.012;
     s.kn_npm = 8.1e3;
     s.kt_npm = 8.6e3;
     s.dt_auto = true;
-    s.duration_s = 2;
+    s.duration_s = 1.5;
     s.settle_s = 0.3;
     s.sample_every_s = 0.01;
+    // From z* = 0.45 a large intruder needs of order 10 s to reach the fast upper band; from
+    // 0.8 it crosses several checkpoints (I about 0.03 to 0.05) within the quick run.
+    if (c->intruder == Intruder::kLarge) s.intruder_start_z_frac = 0.8;
   }
   return s;
 }

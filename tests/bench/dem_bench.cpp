@@ -97,6 +97,7 @@ void write_reference(const std::string& dir, const dem::ShearCell& cell, long lo
 int main(int argc, char** argv) {
   std::string preset = "L2", scale = "paper", threads_arg = "1,2", ref_dir;
   long long steps = 2000, warmup = 1000;
+  double skin_override = 0;  // m; 0: ShearCell's rule
   for (int i = 1; i + 1 < argc; i += 2) {
     const std::string k = argv[i], v = argv[i + 1];
     if (k == "--preset")
@@ -111,6 +112,8 @@ int main(int argc, char** argv) {
       warmup = std::atoll(v.c_str());
     else if (k == "--reference-dir")
       ref_dir = v;
+    else if (k == "--skin")
+      skin_override = std::atof(v.c_str());
     else {
       std::cerr << "dem_bench: unknown option " << k << "\n";
       return 2;
@@ -139,7 +142,7 @@ int main(int argc, char** argv) {
   const double skin =
       std::clamp(40 * scene.u0_mps * dem::ShearCell(scene, 1).scene().dt_s,
                  0.1 * scene.smallest_diameter_m(), 0.5 * scene.smallest_diameter_m());
-  state.system.skin_m = skin;
+  state.system.skin_m = skin_override > 0 ? skin_override : skin;
   std::vector<int> threads;
   std::stringstream ts(threads_arg);
   for (std::string t; std::getline(ts, t, ',');) threads.push_back(std::atoi(t.c_str()));

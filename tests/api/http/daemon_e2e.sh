@@ -103,6 +103,15 @@ done
 check "campaign succeeded" succeeded "$cs"
 parts=$(curl -s "${auth[@]}" "$url/v1/campaigns/$camp" | python3 -c 'import json,sys; r=json.load(sys.stdin)["result"]; print("fits" in r, "validity" in r, sorted(r.get("mixtures", {})))')
 check "campaign result" "True True ['M1', 'M2', 'M3']" "$parts"
+# The report of that campaign: the table beside the paper's values, and the figures.
+"$bin" report "$camp" --server "$url" --token secret-token --out "$work/report" > "$work/table" 2> "$work/report.log"
+check "report exit code" 0 $?
+check "report has the paper's pressure law" 1 "$(grep -c 'pressure .*7.75 +- 0.28' "$work/table")"
+check "report has the mixtures" 3 "$(grep -cE '^  M[123] ' "$work/table")"
+for fig in profiles trajectories mixtures; do
+  check "figure $fig.svg" 1 "$(grep -c '<svg' "$work/report/$fig.svg" 2>/dev/null)"
+done
+check "report of an unknown campaign" 2 "$("$bin" report c0000000000000000000 --server "$url" --token secret-token > /dev/null 2>&1; echo $?)"
 # The catalogue indexes every finished job's result files.
 indexed=$(python3 -c "import sqlite3; c=sqlite3.connect('$work/data/catalog.sqlite'); print(c.execute(\"select count(*) from jobs j where j.state='succeeded' and not exists (select 1 from result_files r where r.job_id=j.id and r.kind='result.h5')\").fetchone()[0])")
 check "result files indexed" 0 "$indexed"
