@@ -8,7 +8,8 @@
 #   SEGSCALE_BUILD_TYPE  CMake build type (default: Release)
 #   SEGSCALE_SANITIZE    ON to build with AddressSanitizer + UndefinedBehaviorSanitizer
 #   SEGSCALE_SKIP_APT    1 to skip the package step (e.g. inside a prepared image)
-#   SEGSCALE_REFERENCE   1 to also install LIGGGHTS and LAMMPS (only the benchmarks need them)
+#   SEGSCALE_REFERENCE   1 to also install what the benchmarks compare against: LIGGGHTS,
+#                        LAMMPS, SciPy (continuum), wrk (daemon load)
 #   SEGSCALE_RUNTIME     1 to install only what the built binary needs to run, and build nothing
 #                        (the container image's runtime stage)
 #
@@ -24,7 +25,7 @@ packages=(
   gnuplot-nox curl
 )
 if [ "${SEGSCALE_REFERENCE:-0}" = 1 ]; then
-  packages+=(liggghts lammps)
+  packages+=(liggghts lammps python3-scipy wrk)
 fi
 # What `segscale` links at run time (Debian 12 names), plus curl for the image's health check.
 runtime_packages=(

@@ -57,7 +57,8 @@ herr_t attr_name(hid_t, const char* name, const H5A_info_t*, void* data) {
 }
 
 herr_t visit(hid_t, const char* name, const H5O_info_t* info, void* data) {
-  if (info->type == H5O_TYPE_DATASET) static_cast<Collect*>(data)->datasets.push_back(std::string("/") + name);
+  if (info->type == H5O_TYPE_DATASET)
+    static_cast<Collect*>(data)->datasets.push_back(std::string("/") + name);
   return 0;
 }
 
@@ -104,14 +105,19 @@ Status write_document(const std::string& path, const Document& doc) {
       if (d.data.size() >= 64) {
         std::vector<hsize_t> chunk(dims);
         // Chunks of whole rows, about 4096 values each.
-        if (chunk.size() == 1) chunk[0] = std::min<hsize_t>(chunk[0], 4096);
-        else chunk[0] = std::max<hsize_t>(1, std::min<hsize_t>(chunk[0], 4096 / std::max<hsize_t>(1, chunk[1])));
+        if (chunk.size() == 1)
+          chunk[0] = std::min<hsize_t>(chunk[0], 4096);
+        else
+          chunk[0] = std::max<hsize_t>(
+              1, std::min<hsize_t>(chunk[0], 4096 / std::max<hsize_t>(1, chunk[1])));
         H5Pset_chunk(dcpl, int(chunk.size()), chunk.data());
         H5Pset_deflate(dcpl, 4);
       }
-      const hid_t ds = H5Dcreate2(file, d.path.c_str(), H5T_IEEE_F64LE, space, lcpl, dcpl, H5P_DEFAULT);
+      const hid_t ds =
+          H5Dcreate2(file, d.path.c_str(), H5T_IEEE_F64LE, space, lcpl, dcpl, H5P_DEFAULT);
       ok = ok && ds >= 0 &&
-           (d.data.empty() || H5Dwrite(ds, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, d.data.data()) >= 0);
+           (d.data.empty() ||
+            H5Dwrite(ds, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, d.data.data()) >= 0);
       if (ds >= 0) {
         set_string_attr(ds, "units", d.units);
         set_string_attr(ds, "description", d.description);
@@ -150,7 +156,8 @@ Result<Document> read_document(const std::string& path) {
     Dataset d;
     d.path = p;
     std::size_t n = 1;
-    for (int r = 0; r < rank; ++r) d.shape.push_back(std::size_t(dims[r])), n *= std::size_t(dims[r]);
+    for (int r = 0; r < rank; ++r)
+      d.shape.push_back(std::size_t(dims[r])), n *= std::size_t(dims[r]);
     d.data.resize(n);
     if (n) H5Dread(ds, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, d.data.data());
     d.units = get_string_attr(ds, "units");
@@ -167,7 +174,8 @@ Status export_csv(const Document& doc, const std::string& group, std::ostream& o
   std::vector<const Dataset*> members;
   const std::string prefix = group.back() == '/' ? group : group + "/";
   for (const auto& d : doc.datasets) {
-    if (d.path.rfind(prefix, 0) == 0 && d.path.find('/', prefix.size()) == std::string::npos) members.push_back(&d);
+    if (d.path.rfind(prefix, 0) == 0 && d.path.find('/', prefix.size()) == std::string::npos)
+      members.push_back(&d);
   }
   if (members.empty()) return Status(Code::kNotFound, "no datasets in group '" + group + "'");
   auto name = [&](const Dataset* d) { return d->path.substr(prefix.size()); };
@@ -176,7 +184,8 @@ Status export_csv(const Document& doc, const std::string& group, std::ostream& o
     const auto* d = members[0];
     out << "row,col," << name(d) << "\n";
     for (std::size_t r = 0; r < d->shape[0]; ++r) {
-      for (std::size_t c = 0; c < d->shape[1]; ++c) out << r << "," << c << "," << d->data[r * d->shape[1] + c] << "\n";
+      for (std::size_t c = 0; c < d->shape[1]; ++c)
+        out << r << "," << c << "," << d->data[r * d->shape[1] + c] << "\n";
     }
     return Status::ok();
   }
@@ -185,13 +194,19 @@ Status export_csv(const Document& doc, const std::string& group, std::ostream& o
   for (const auto* d : members) {
     if (d->shape.size() == 1) ++lengths[d->shape[0]];
   }
-  if (lengths.empty()) return Status(Code::kInvalidArgument, "group '" + group + "' has several 2D datasets: export them one by one");
-  const std::size_t n = std::max_element(lengths.begin(), lengths.end(), [](auto a, auto b) { return a.second < b.second; })->first;
+  if (lengths.empty())
+    return Status(Code::kInvalidArgument,
+                  "group '" + group + "' has several 2D datasets: export them one by one");
+  const std::size_t n = std::max_element(lengths.begin(), lengths.end(), [](auto a, auto b) {
+                          return a.second < b.second;
+                        })->first;
   std::vector<const Dataset*> cols;
   for (const auto* d : members) {
     if (d->shape.size() == 1 && d->shape[0] == n) cols.push_back(d);
   }
-  for (std::size_t c = 0; c < cols.size(); ++c) out << (c ? "," : "") << name(cols[c]) << (cols[c]->units.empty() ? "" : " [" + cols[c]->units + "]");
+  for (std::size_t c = 0; c < cols.size(); ++c)
+    out << (c ? "," : "") << name(cols[c])
+        << (cols[c]->units.empty() ? "" : " [" + cols[c]->units + "]");
   out << "\n";
   for (std::size_t r = 0; r < n; ++r) {
     for (std::size_t c = 0; c < cols.size(); ++c) {

@@ -16,10 +16,10 @@
 namespace segscale::storage {
 
 struct Dataset {
-  std::string path;                 // e.g. "/profiles/pressure_pa"
-  std::vector<std::size_t> shape;   // {n} or {rows, cols}
-  std::vector<double> data;         // row-major
-  std::string units;                // e.g. "Pa", "1" for dimensionless
+  std::string path;                // e.g. "/profiles/pressure_pa"
+  std::vector<std::size_t> shape;  // {n} or {rows, cols}
+  std::vector<double> data;        // row-major
+  std::string units;               // e.g. "Pa", "1" for dimensionless
   std::string description;
 };
 

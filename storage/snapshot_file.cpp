@@ -83,8 +83,8 @@ class Reader {
 template <class IO>
 void layout(IO& io, dem::ShearCellState& s) {
   auto& p = s.system.p;
-  for (auto* v : {&p.x, &p.y, &p.z, &p.vx, &p.vy, &p.vz, &p.wx, &p.wy, &p.wz, &p.fx, &p.fy,
-                  &p.fz, &p.tx, &p.ty, &p.tz, &p.radius, &p.mass, &p.inv_mass, &p.inv_inertia}) {
+  for (auto* v : {&p.x, &p.y, &p.z, &p.vx, &p.vy, &p.vz, &p.wx, &p.wy, &p.wz, &p.fx, &p.fy, &p.fz,
+                  &p.tx, &p.ty, &p.tz, &p.radius, &p.mass, &p.inv_mass, &p.inv_inertia}) {
     io.vec(*v);
   }
   io.vec(p.role);
@@ -112,7 +112,8 @@ void layout(IO& io, dem::ShearCellState& s) {
 
 }  // namespace
 
-Status write_snapshot(const std::string& path, const dem::ShearCellState& state, const std::string& tag) {
+Status write_snapshot(const std::string& path, const dem::ShearCellState& state,
+                      const std::string& tag) {
   Writer w;
   w.str(tag);
   auto copy = state;  // layout() takes a mutable reference for the shared reader/writer path

@@ -12,7 +12,8 @@ namespace segscale::storage {
 
 // `tag` (e.g. the scene hash) is stored and checked on reading, so a snapshot is never resumed
 // under another scene.
-Status write_snapshot(const std::string& path, const dem::ShearCellState& state, const std::string& tag);
+Status write_snapshot(const std::string& path, const dem::ShearCellState& state,
+                      const std::string& tag);
 Result<dem::ShearCellState> read_snapshot(const std::string& path, const std::string& tag);
 
 }  // namespace segscale::storage

@@ -18,6 +18,7 @@ segscale_test(presets_test engine/scene/presets_test.cpp segscale_engine)
 segscale_test(stability_test engine/scene/stability_test.cpp segscale_engine)
 segscale_test(scene_json_test api/json/scene_json_test.cpp segscale_api)
 segscale_test(commands_test api/cli/commands_test.cpp segscale_api)
+segscale_test(report_test api/cli/report_test.cpp segscale_api)
 
 # The real binary, as a user types it: exit codes are part of the public contract.
 function(segscale_cli_test name expected_rc)

@@ -136,25 +136,30 @@ bool plot_profiles(const json& run, const std::string& dir) {
     }
   }
   const double u0 = num(p["shear_fit"], "u0_mps"), lam = num(p["shear_fit"], "lambda_m");
+  double h_mm = 1e3 * num(sub(run, "scene"), "height_m");
+  if (!std::isfinite(h_mm)) h_mm = 75;
+  const std::string zr = "[z=0:" + fmt("%g", h_mm) + "] ";
   std::ofstream g(dir + "/profiles.gp");
   g << term(1200, 760) << "set output 'profiles.svg'\n"
     << "set multiplot layout 2,3 title 'Background flow: " << str(sub(run, "scene"), "preset", "")
     << " (" << str(sub(run, "scene"), "scale", "") << " scale), time-averaged over the shear'\n"
-    << "set ylabel 'z (mm)'\nset key bottom right\nset grid\n"
+    << "set ylabel 'z (mm)'\nset key bottom right\nset grid\nset yrange [0:" << h_mm * 1.05 << "]\n"
     << "set xlabel 'v_x (m/s)'\nplot 'profiles.dat' u 2:1:8 w xerrorlines pt 7 ps 0.4 t 'DEM'\n"
-    << "set logscale x\nset xlabel 'shear rate (1/s)'\n"
+    << "set logscale x\nset format x '10^{%T}'\nset xlabel 'shear rate (1/s)'\n"
     << "plot 'profiles.dat' u 3:1 w lp pt 7 ps 0.4 t 'DEM'";
   if (std::isfinite(u0) && std::isfinite(lam))
-    g << ", [z=0:75] '+' u ((" << u0 << "/" << lam << ")*exp(1e-3*$1/" << lam
+    g << ", " << zr << "'+' u ((" << u0 << "/" << lam << ")*exp(1e-3*$1/" << lam
       << ")):1 w l lw 2 t 'fit, {/Symbol l} = " << fmt("%.2f", 1e3 * lam) << " mm'";
-  g << ", '+' u ((9.49e-6/6.09e-3)*exp(1e-3*$1/6.09e-3)):1 w l dt 2 lw 2 t 'paper fit'\n"
-    << "unset logscale x\nset xlabel 'p (Pa)'\n"
+  g << ", " << zr
+    << "'+' u ((9.49e-6/6.09e-3)*exp(1e-3*$1/6.09e-3)):1 w l dt 2 lw 2 t 'paper fit'\n"
+    << "unset logscale x\nset format x '%g'\nset xtics rotate by -30\nset xlabel 'p (Pa)'\n"
     << "plot 'profiles.dat' u 4:1:10 w xerrorlines pt 7 ps 0.4 t 'DEM'\n"
     << "set xlabel '{/Symbol t} (Pa)'\n"
     << "plot 'profiles.dat' u 5:1:11 w xerrorlines pt 7 ps 0.4 t 'DEM'\n"
     << "set xlabel '{/Symbol F}'\n"
     << "plot 'profiles.dat' u 6:1:12 w xerrorlines pt 7 ps 0.4 t 'DEM'\n"
-    << "set logscale x\nset xlabel 'I'\nset object 1 rect from 0.01,graph 0 to 0.1,graph 1 "
+    << "set logscale x\nset xtics norotate\nset xlabel 'I'\nset object 1 rect from 0.01,graph 0 to "
+       "0.1,graph 1 "
        "fc rgb '#dddddd' fs solid 0.5 behind\n"
     << "plot 'profiles.dat' u 7:1 w lp pt 7 ps 0.4 t 'DEM (shaded: 0.01 < I < 0.1)'\n"
     << "unset multiplot\n";
@@ -418,10 +423,10 @@ ReportOutputs write_report(const ReportInputs& in, const std::string& plot_dir, 
     std::snprintf(line, sizeof line, "  %-9s %-22s | %-22s\n", "", "segscale", "paper");
     out << line;
     std::snprintf(line, sizeof line, "  %-9s %-22s | %-22s\n", "lambda_m",
-                  pm(num(f, "lambda_m"), num(f, "lambda_m_err")).c_str(), "6.09e-3 +- 0.27e-3");
+                  pm(num(f, "lambda_m"), num(f, "lambda_err")).c_str(), "6.09e-3 +- 0.27e-3");
     out << line;
     std::snprintf(line, sizeof line, "  %-9s %-22s | %-22s\n", "u0_mps",
-                  pm(num(f, "u0_mps"), num(f, "u0_mps_err")).c_str(), "9.49e-6 +- 5.00e-6");
+                  pm(num(f, "u0_mps"), num(f, "u0_err")).c_str(), "9.49e-6 +- 5.00e-6");
     out << line;
     std::snprintf(line, sizeof line, "  %-9s %-22s | %-22s\n", "R^2",
                   fmt("%.3f", num(f, "r_squared")).c_str(), "0.976");

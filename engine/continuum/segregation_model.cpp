@@ -16,7 +16,7 @@ struct Model {
   const ContinuumScene& s;
   int n;
   double h;
-  double coef_f;  // A1 (R-1)^B1 rho g
+  double coef_f;                        // A1 (R-1)^B1 rho g
   std::vector<double> zf, gdot_f, p_f;  // at faces 0..n
   const CancelToken* cancel;
 };
@@ -79,7 +79,8 @@ Result<Solution> solve(const ContinuumScene& s, const CancelToken* cancel,
   for (int f = 0; f <= n; ++f) {
     m.zf[f] = f * m.h;
     m.gdot_f[f] = s.shear_u0_mps / s.shear_lambda_m * std::exp(m.zf[f] / s.shear_lambda_m);
-    m.p_f[f] = s.p0_pa + s.solids_fraction * s.density_kgm3 * s.gravity_mps2 * (s.height_m - m.zf[f]);
+    m.p_f[f] =
+        s.p0_pa + s.solids_fraction * s.density_kgm3 * s.gravity_mps2 * (s.height_m - m.zf[f]);
     if (!std::isfinite(m.gdot_f[f])) {
       return Status(Code::kInvalidArgument,
                     "shear_lambda_m = " + format_number(s.shear_lambda_m) +
@@ -88,7 +89,8 @@ Result<Solution> solve(const ContinuumScene& s, const CancelToken* cancel,
   }
 
   SUNContext ctx = nullptr;
-  if (SUNContext_Create(nullptr, &ctx) != 0) return Status(Code::kInternal, "SUNContext_Create failed");
+  if (SUNContext_Create(nullptr, &ctx) != 0)
+    return Status(Code::kInternal, "SUNContext_Create failed");
   N_Vector y = N_VNew_Serial(n, ctx);
   double* phi = N_VGetArrayPointer(y);
   for (int i = 0; i < n; ++i) phi[i] = s.phibar_s;
@@ -146,7 +148,8 @@ Result<Solution> solve(const ContinuumScene& s, const CancelToken* cancel,
     sol.t_s.push_back(tout);
     sol.mass_error.push_back(std::abs(mass - mass0) / mass0);
     sol.phi_small.push_back(std::move(v));
-    if (progress) progress({"continuum", double(k + 1) / times.size(), double(k + 1) / times.size(), long(k)});
+    if (progress)
+      progress({"continuum", double(k + 1) / times.size(), double(k + 1) / times.size(), long(k)});
   }
   long v1 = 0;
   CVodeGetNumSteps(mem, &v1), sol.stats.steps = v1;
@@ -158,7 +161,8 @@ Result<Solution> solve(const ContinuumScene& s, const CancelToken* cancel,
   return sol;
 }
 
-std::vector<double> steady_state(const ContinuumScene& s, const std::vector<double>& z_out, int points) {
+std::vector<double> steady_state(const ContinuumScene& s, const std::vector<double>& z_out,
+                                 int points) {
   // f/D = A1 (R-1)^B1 rho g / (c p(z)): gammadot and dbar cancel, so the profile is logistic
   // in z with a rate that depends on the pressure only.
   const double H = s.height_m, hz = H / (points - 1);
@@ -184,8 +188,10 @@ std::vector<double> steady_state(const ContinuumScene& s, const std::vector<doub
   double lo = -60, hi = 60;
   for (int it = 0; it < 200; ++it) {
     const double mid = 0.5 * (lo + hi);
-    if (integrate(1 / (1 + std::exp(-mid)), nullptr) < s.phibar_s) lo = mid;
-    else hi = mid;
+    if (integrate(1 / (1 + std::exp(-mid)), nullptr) < s.phibar_s)
+      lo = mid;
+    else
+      hi = mid;
   }
   std::vector<double> prof;
   integrate(1 / (1 + std::exp(-0.5 * (lo + hi))), &prof);

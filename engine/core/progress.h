@@ -13,8 +13,8 @@ namespace segscale {
 using CancelToken = std::atomic<bool>;
 
 struct ProgressEvent {
-  std::string phase;       // e.g. "prepare", "settle", "shear"
-  double fraction = 0;     // of the whole job, 0..1
+  std::string phase;    // e.g. "prepare", "settle", "shear"
+  double fraction = 0;  // of the whole job, 0..1
   double phase_fraction = 0;
   long long step = 0;
 };

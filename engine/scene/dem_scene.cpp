@@ -112,7 +112,8 @@ std::vector<Problem> validate(const DemScene& s) {
            "no sample would be taken during the run");
   }
   if (s.bin_width_m > s.height_m / 4) {
-    c.fail("bin_width_m", s.bin_width_m, "<= height_m / 4 = " + format_number(s.height_m / 4) + " m",
+    c.fail("bin_width_m", s.bin_width_m,
+           "<= height_m / 4 = " + format_number(s.height_m / 4) + " m",
            "a profile needs at least four bins");
   }
   if (!s.dt_auto && s.dt_s > s.sample_every_s) {

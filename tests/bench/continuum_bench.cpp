@@ -62,7 +62,7 @@ int main(int argc, char** argv) {
       plot_dir.empty() ? nullptr : std::fopen((plot_dir + "/error_vs_time.dat").c_str(), "w");
   for (double rtol : {1e-4, 1e-6, 1e-8}) {
     if (dat) std::fprintf(dat, "# rtol %g\n", rtol);
-    for (int cells : {25, 50, 100, 200, 400, 800}) {
+    for (int cells : {25, 50, 100, 200, 400, 800, 1600}) {
       double wall = 0;
       const double com = com_at_end(cells, rtol, wall);
       const double err = std::abs(com - ref) / ref;

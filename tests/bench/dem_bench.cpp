@@ -6,7 +6,13 @@
 // is then sheared with the preset's own contact law and dt for a warm-up before timing.
 //
 //   dem_bench [--preset L2] [--scale paper] [--threads 1,2] [--steps 2000] [--warmup 1000]
-//             [--reference-dir DIR]
+//             [--reference-dir DIR] [--tile NX,NY] [--skin M]
+// --tile replicates the prepared cell NX x NY times along the periodic x and y (a cell NX*NY
+// times the volume, prepared in the time of one): the cost-per-particle-step curve. The
+// replicas start with an empty contact history, which a throughput figure does not notice.
+// Each run also reports the process's peak resident memory per particle.
+#include <sys/resource.h>
+
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
@@ -24,6 +30,55 @@
 using namespace segscale;
 
 namespace {
+
+long peak_rss_kib() {
+  rusage u{};
+  getrusage(RUSAGE_SELF, &u);
+  return u.ru_maxrss;
+}
+
+// nx x ny copies of a prepared cell side by side along the periodic axes.
+dem::ShearCellState tile(const dem::ShearCellState& s, double L, double W, int nx, int ny) {
+  dem::ShearCellState t = s;
+  const auto& p = s.system.p;
+  dem::Particles q;
+  for (int a = 0; a < nx; ++a) {
+    for (int b = 0; b < ny; ++b) {
+      for (std::size_t i = 0; i < p.size(); ++i) {
+        q.x.push_back(p.x[i] + a * L), q.y.push_back(p.y[i] + b * W), q.z.push_back(p.z[i]);
+        for (auto [dst, src] : {std::pair{&q.vx, &p.vx},
+                                {&q.vy, &p.vy},
+                                {&q.vz, &p.vz},
+                                {&q.wx, &p.wx},
+                                {&q.wy, &p.wy},
+                                {&q.wz, &p.wz},
+                                {&q.fx, &p.fx},
+                                {&q.fy, &p.fy},
+                                {&q.fz, &p.fz},
+                                {&q.tx, &p.tx},
+                                {&q.ty, &p.ty},
+                                {&q.tz, &p.tz},
+                                {&q.radius, &p.radius},
+                                {&q.mass, &p.mass},
+                                {&q.inv_mass, &p.inv_mass},
+                                {&q.inv_inertia, &p.inv_inertia}})
+          dst->push_back((*src)[i]);
+        q.role.push_back(p.role[i]), q.species.push_back(p.species[i]);
+      }
+    }
+  }
+  const std::size_t n = q.x.size();
+  t.system.p = std::move(q);
+  // An empty list and reference positions a metre off: the first step rebuilds the list.
+  t.system.list = dem::NeighborList{};
+  t.system.list.start.assign(n + 1, 0);
+  t.system.ref_x = t.system.p.x, t.system.ref_y = t.system.p.y, t.system.ref_z = t.system.p.z;
+  for (auto& z : t.system.ref_z) z += 1.0;
+  t.system.lid.mass_kg *= nx * ny;
+  t.system.lid.load_n *= nx * ny;
+  t.outputs.area_m2 *= nx * ny;
+  return t;
+}
 
 void write_reference(const std::string& dir, const dem::ShearCell& cell, long long steps) {
   const auto& s = cell.scene();
@@ -98,6 +153,7 @@ int main(int argc, char** argv) {
   std::string preset = "L2", scale = "paper", threads_arg = "1,2", ref_dir;
   long long steps = 2000, warmup = 1000;
   double skin_override = 0;  // m; 0: ShearCell's rule
+  int tile_x = 1, tile_y = 1;
   for (int i = 1; i + 1 < argc; i += 2) {
     const std::string k = argv[i], v = argv[i + 1];
     if (k == "--preset")
@@ -114,6 +170,8 @@ int main(int argc, char** argv) {
       ref_dir = v;
     else if (k == "--skin")
       skin_override = std::atof(v.c_str());
+    else if (k == "--tile")
+      std::sscanf(v.c_str(), "%d,%d", &tile_x, &tile_y);
     else {
       std::cerr << "dem_bench: unknown option " << k << "\n";
       return 2;
@@ -143,13 +201,18 @@ int main(int argc, char** argv) {
       std::clamp(40 * scene.u0_mps * dem::ShearCell(scene, 1).scene().dt_s,
                  0.1 * scene.smallest_diameter_m(), 0.5 * scene.smallest_diameter_m());
   state.system.skin_m = skin_override > 0 ? skin_override : skin;
+  if (tile_x > 1 || tile_y > 1) {
+    state = tile(state, scene.length_m, scene.width_m, tile_x, tile_y);
+    scene.length_m *= tile_x, scene.width_m *= tile_y;
+  }
   std::vector<int> threads;
   std::stringstream ts(threads_arg);
   for (std::string t; std::getline(ts, t, ',');) threads.push_back(std::atoi(t.c_str()));
 
   std::printf("# %s/%s: %zu particles, dt = %.3g s, %lld warm-up + %lld timed steps\n",
-              preset.c_str(), scale.c_str(), prep.particle_count(),
+              preset.c_str(), scale.c_str(), state.system.p.size(),
               dem::ShearCell(scene, 1).scene().dt_s, warmup, steps);
+  const long rss_before_kib = peak_rss_kib();  // the preparation's cell and the libraries
   std::printf("%-8s %-12s %-16s %s\n", "threads", "wall_s", "particle_steps/s", "rebuilds");
   for (int t : threads) {
     dem::ShearCell cell(scene, t);
@@ -169,5 +232,13 @@ int main(int argc, char** argv) {
     std::printf("%-8d %-12.3f %-16.4g %lld\n", t, el, double(cell.particle_count()) * steps / el,
                 cell.system().rebuilds() - r0);
   }
+  // Peak resident memory of the process against the particle count: the whole-process figure,
+  // and what the timed cells added on top of the preparation (state, lists, history, scratch).
+  const long rss = peak_rss_kib();
+  std::printf(
+      "# peak RSS %ld KiB: %.0f bytes per particle (process), %.0f added by the timed "
+      "cell\n",
+      rss, 1024.0 * rss / state.system.p.size(),
+      1024.0 * std::max(0L, rss - rss_before_kib) / state.system.p.size());
   return 0;
 }

@@ -50,7 +50,10 @@ TEST(Catalog, JobLifeCycle) {
 
 TEST(Catalog, DeduplicationPaginationDependenciesEvents) {
   auto c = Catalog::open(fresh_db("dedup")).value();
-  for (int i = 0; i < 25; ++i) ASSERT_TRUE(c.insert_job(job("j" + std::to_string(100 + i), "{\"i\":" + std::to_string(i) + "}")).is_ok());
+  for (int i = 0; i < 25; ++i)
+    ASSERT_TRUE(
+        c.insert_job(job("j" + std::to_string(100 + i), "{\"i\":" + std::to_string(i) + "}"))
+            .is_ok());
   EXPECT_EQ(c.find_by_hash(sha256_hex("{\"i\":7}"))->id, "j107");
   EXPECT_FALSE(c.find_by_hash(sha256_hex("{\"i\":99}")).has_value());
   auto page1 = c.list_jobs("", 10, "");

@@ -13,7 +13,9 @@ struct Vec3 {
   double x, y, z;
 };
 
-inline double dot(const Vec3& a, const Vec3& b) { return a.x * b.x + a.y * b.y + a.z * b.z; }
+inline double dot(const Vec3& a, const Vec3& b) {
+  return a.x * b.x + a.y * b.y + a.z * b.z;
+}
 
 // Updates xi (m) in place and returns the tangential force on particle i, N.
 //   n: unit normal from j to i; vt: tangential relative velocity of i's contact point (m/s);

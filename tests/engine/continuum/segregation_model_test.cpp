@@ -70,7 +70,8 @@ TEST(ContinuumModel, LongTimeSolutionIsTheZeroFluxSteadyState) {
     const auto& sol = r.value();
     const auto ss = steady_state(s, sol.z_m);
     double e = 0;
-    for (std::size_t i = 0; i < ss.size(); ++i) e += std::abs(ss[i] - sol.phi_small.back()[i]) / ss.size();
+    for (std::size_t i = 0; i < ss.size(); ++i)
+      e += std::abs(ss[i] - sol.phi_small.back()[i]) / ss.size();
     return e;
   };
   const double e200 = err(200), e400 = err(400);

@@ -123,7 +123,8 @@ double energy_error(double dt_scale) {
     p.add(u(rng) * L, u(rng) * L, 0.002 + u(rng) * 0.008, d / 2 * (0.8 + 0.4 * u(rng)), kRho,
           Role::kBulk, 0);
   }
-  for (std::size_t i = 0; i < p.size(); ++i) p.vx[i] = u(rng) - 0.5, p.vy[i] = u(rng) - 0.5, p.vz[i] = u(rng) - 0.5;
+  for (std::size_t i = 0; i < p.size(); ++i)
+    p.vx[i] = u(rng) - 0.5, p.vy[i] = u(rng) - 0.5, p.vz[i] = u(rng) - 0.5;
   // Start from non-overlapping positions by shrinking until no pair overlaps is unnecessary:
   // overlaps at t = 0 only add spring energy, which is part of the conserved total.
   const double m_eff = kRho * std::numbers::pi / 6 * std::pow(0.8 * d, 3) / 2;
@@ -167,7 +168,8 @@ Oblique oblique(double mu, double vt, double vn, double dt) {
   s.initialise();
   for (int k = 0; k < 200000; ++k) {
     s.step();
-    if (s.particles().z[1] - s.particles().z[0] > d + 10 * vn * dt && s.particles().vz[1] > 0) break;
+    if (s.particles().z[1] - s.particles().z[0] > d + 10 * vn * dt && s.particles().vz[1] > 0)
+      break;
   }
   return {s.particles().vx[1], s.particles().wy[1], s.particles().vz[1] / vn};
 }
@@ -224,7 +226,8 @@ TEST(Determinism, SameStateSameThreadsSameBits) {
     std::mt19937_64 rng(9);
     std::uniform_real_distribution<double> u(0, 1);
     Particles p;
-    for (int i = 0; i < 300; ++i) p.add(u(rng) * 0.012, u(rng) * 0.012, 0.001 + u(rng) * 0.01, 6e-4, kRho, Role::kBulk, 0);
+    for (int i = 0; i < 300; ++i)
+      p.add(u(rng) * 0.012, u(rng) * 0.012, 0.001 + u(rng) * 0.01, 6e-4, kRho, Role::kBulk, 0);
     System s(p, 0.012, 0.012, law(12, true, 0.5), 1e-7, 9.81, true);
     s.set_threads(threads);
     s.initialise();
