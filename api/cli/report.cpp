@@ -170,7 +170,8 @@ bool plot_trajectories(const ReportInputs& in, const std::string& dir) {
   std::ofstream g(dir + "/trajectories.gp");
   g << term(1000, 640) << "set output 'trajectories.svg'\n"
     << "set title 'Intruder trajectories and checkpoints (paper Fig. 3); shaded: analysed band'\n"
-    << "set xlabel 't (s)'\nset ylabel 'z* = z / h'\nset grid\nset key outside right\n"
+    << "set xlabel 't (s)'\nset ylabel 'z* = z / h (h = height_m; the settled bed stands a little "
+       "higher)'\nset grid\nset key outside right\n"
     << "set object 1 rect from graph 0,first 0.47 to graph 1,first 0.87 fc rgb '#eeeeee' "
        "fs solid 0.5 behind\nplot ";
   int k = 0;
@@ -190,8 +191,10 @@ bool plot_trajectories(const ReportInputs& in, const std::string& dir) {
       for (const auto& c : it.value("checkpoints", json::array()))
         d.row(na(num(c, "t_mid_s")), na(num(c, "z_mid_m") / h));
     }
-    g << (k ? ", " : "") << "'trajectory_" << name << ".dat' i 0 w l lc " << k + 1 << " t '" << name
-      << "'";
+    const std::string title = str(sub(*r, "scene"), "preset", "run") + " seed " +
+                              std::to_string(integer(sub(*r, "scene"), "seed"));
+    g << (k ? ", " : "") << "'trajectory_" << name << ".dat' i 0 w l lc " << k + 1 << " t '"
+      << title << "'";
     if (!it.value("checkpoints", json::array()).empty())
       g << ", '' i 1 w p pt 7 ps 0.5 lc " << k + 1 << " notitle";
     ++k;
