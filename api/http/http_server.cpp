@@ -199,6 +199,10 @@ Status serve(const ServeConfig& cfg) {
   httplib::Server svr;
   svr.set_payload_max_length(cfg.max_body_bytes);
   svr.set_read_timeout(10, 0);
+  // Small JSON replies on kept-alive connections otherwise wait out Nagle's algorithm against
+  // the client's delayed ACK: measured 57 ms per status request and 290 requests/s with
+  // tests/bench/daemon_load.sh before this line.
+  svr.set_tcp_nodelay(true);
   svr.set_write_timeout(30, 0);
   svr.set_pre_routing_handler([&](const httplib::Request& req, httplib::Response& res) {
     if (cfg.token.empty() || req.path == "/v1/health")

@@ -173,6 +173,7 @@ ShearCell::ShearCell(const DemScene& scene, int threads)
                 scene_.gravity_mps2, true);
   threads_ = threads;
   sys_.set_threads(threads);
+  sys_.set_reorder(!std::getenv("SEGDBG_NOREORDER"));
   // Skin: about 40 steps of lid travel between rebuilds, within a tenth to a half of the
   // smallest diameter (short lists for the paper's dt, few rebuilds for a large quick dt).
   const double d_min = scene_.smallest_diameter_m();
@@ -334,6 +335,7 @@ void ShearCell::insert_intruder() {
   const double skin = sys_.snapshot().skin_m;
   sys_ = System(std::move(kept), L, W, law_of(scene_), scene_.dt_s, scene_.gravity_mps2, true);
   sys_.set_threads(threads_);
+  sys_.set_reorder(true);
   sys_.set_skin(skin);
   sys_.set_lid(lid);
   sys_.set_drag(scene_.settle_s > 0 ? scene_.settle_s / 10 : 0);

@@ -169,6 +169,20 @@ void System::assign_layers() {
   layer_sum_.assign(nl + 1, 0), layer_u_.assign(nl + 1, 0), layer_n_.assign(nl + 1, 0);
 }
 
+void System::permute(const std::vector<std::int32_t>& perm) {
+  auto& p = st_.p;
+  const std::size_t n = perm.size();
+  auto apply = [&](auto& v) {
+    auto tmp = v;
+    for (std::size_t k = 0; k < n; ++k) v[k] = tmp[perm[k]];
+  };
+  for (auto* v : {&p.x, &p.y, &p.z, &p.vx, &p.vy, &p.vz, &p.wx, &p.wy, &p.wz, &p.fx, &p.fy, &p.fz,
+                  &p.tx, &p.ty, &p.tz, &p.radius, &p.mass, &p.inv_mass, &p.inv_inertia})
+    apply(*v);
+  apply(p.role);
+  apply(p.species);
+}
+
 void System::restore(const SystemState& s) {
   st_ = s;
   if (st_.ref_z.size() == st_.p.size()) assign_layers();
@@ -181,9 +195,7 @@ void System::rebuild() {
     p.x[i] = wrap(p.x[i], length_m_);
     p.y[i] = wrap(p.y[i], width_m_);
   }
-  st_.ref_x = p.x, st_.ref_y = p.y, st_.ref_z = p.z;
   ++st_.rebuilds;
-  assign_layers();
 
   const double r_cell = st_.r_cell_m;
   auto is_big = [&](std::size_t i) { return p.radius[i] > r_cell; };
@@ -220,6 +232,21 @@ void System::rebuild() {
     std::vector<std::int32_t> fill(cell_start.begin(), cell_start.end() - 1);
     for (std::size_t i = 0; i < n; ++i) cell_items[fill[cell_idx[i]]++] = std::int32_t(i);
   }
+  // Reordering the particles by cell (cell_items is that order) puts the partners of a
+  // particle next to it in memory: the pair loop then reads a few cache lines per particle
+  // instead of one per partner, which keeps the cost per particle-step flat as cells grow.
+  // perm[new] = old; the old list is translated through it below, history included.
+  std::vector<std::int32_t> perm;
+  if (reorder_ && n > 1) {
+    perm = cell_items;
+    permute(perm);
+    std::vector<std::int32_t> idx(n);
+    for (std::size_t k = 0; k < n; ++k) idx[k] = cell_idx[perm[k]];
+    cell_idx.swap(idx);
+    for (std::size_t k = 0; k < n; ++k) cell_items[k] = std::int32_t(k);
+  }
+  st_.ref_x = p.x, st_.ref_y = p.y, st_.ref_z = p.z;
+  assign_layers();
 
   NeighborList old = std::move(st_.list);
   NeighborList& nl = st_.list;
@@ -303,14 +330,27 @@ void System::rebuild() {
     const std::size_t m = nl.partner.size();
     nl.hx.assign(m, 0), nl.hy.assign(m, 0), nl.hz.assign(m, 0);
     if (!old.start.empty()) {
+      // Old indices of new particles (identity without reordering). A reordered pair may have
+      // changed owner; its history is then found under the other particle, with the sign
+      // flipped (the elastic displacement of i relative to j is minus that of j relative to i).
+      auto old_of = [&](std::int32_t i) { return perm.empty() ? i : perm[i]; };
       parallel_ranges(threads_, n, [&](int, std::size_t ib, std::size_t ie) {
         for (std::size_t i = ib; i < ie; ++i) {
-          const auto ob = old.start[i], oe = old.start[i + 1];
+          const std::int32_t oi = old_of(std::int32_t(i));
+          const auto ob = old.start[oi], oe = old.start[oi + 1];
           for (auto e = nl.start[i]; e < nl.start[i + 1]; ++e) {
-            for (auto o = ob; o < oe; ++o) {
-              if (old.partner[o] == nl.partner[e]) {
+            const std::int32_t oj = old_of(nl.partner[e]);
+            bool found = false;
+            for (auto o = ob; o < oe && !found; ++o) {
+              if (old.partner[o] == oj) {
                 nl.hx[e] = old.hx[o], nl.hy[e] = old.hy[o], nl.hz[e] = old.hz[o];
-                break;
+                found = true;
+              }
+            }
+            for (auto o = old.start[oj]; !found && !perm.empty() && o < old.start[oj + 1]; ++o) {
+              if (old.partner[o] == oi) {
+                nl.hx[e] = -old.hx[o], nl.hy[e] = -old.hy[o], nl.hz[e] = -old.hz[o];
+                found = true;
               }
             }
           }

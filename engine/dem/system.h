@@ -103,6 +103,9 @@ class System {
   // Verlet skin; the list is rebuilt before any pair can have closed it (see needs_rebuild). Set
   // before initialise().
   void set_skin(double skin_m) { st_.skin_m = skin_m; }
+  // Reorder the particles by neighbour cell at every rebuild (a shear cell's choice: indices
+  // then change over a run, so a caller holding particle indices must look them up again).
+  void set_reorder(bool on) { reorder_ = on; }
 
   // Builds the list and evaluates forces at the current positions; call before step().
   void initialise();
@@ -134,6 +137,7 @@ class System {
   void rebuild();
   bool needs_rebuild();
   void assign_layers();
+  void permute(const std::vector<std::int32_t>& perm);
   template <bool kTangential>
   void compute_forces(PlaneForces* planes);
 
@@ -144,6 +148,7 @@ class System {
   double gravity_;
   bool bottom_plane_;
   int threads_ = 1;
+  bool reorder_ = false;
   ForceStats stats_;
   bool diverged_ = false;
   // Per-thread scratch for the force reduction (never part of the state: recomputed each step).
