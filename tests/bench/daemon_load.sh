@@ -21,7 +21,14 @@ for seed in 1 2; do
   ids+=("$(curl -fsS -X POST -d "{\"kind\":\"dem\",\"preset\":\"L2\",\"scale\":\"quick\",\"seed\":$seed,\"overrides\":{\"duration_s\":100}}" \
     "$url/v1/jobs" | sed -n 's/.*"id": *"\([^"]*\)".*/\1/p')")
 done
-fraction() { curl -fsS "$url/v1/jobs/$1" | sed -n 's/.*"fraction": *\([0-9.eE+-]*\).*/\1/p'; }
+fraction() {  # retried: under the load a single request may time out
+  local f=
+  for _ in $(seq 20); do
+    f=$(curl -fsS -m 5 "$url/v1/jobs/$1" 2>/dev/null | sed -n 's/.*"fraction": *\([0-9.eE+-]*\).*/\1/p')
+    [ -n "$f" ] && break
+  done
+  echo "$f"
+}
 state() { curl -fsS "$url/v1/jobs/$1" | sed -n 's/.*"state": *"\([a-z]*\)".*/\1/p'; }
 # Wait until both are in their sheared phase (progress moves past the preparation).
 for _ in $(seq 600); do
