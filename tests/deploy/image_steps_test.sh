@@ -19,6 +19,8 @@ bin=$tmp/opt/bin/segscale
 [ -f "$tmp/opt/etc/segscale/segscale.conf" ] || fail "no etc/segscale/segscale.conf"
 [ -f "$tmp/opt/share/doc/segscale/segscale.service" ] || fail "no share/doc/segscale unit"
 echo "ok install layout"
+# The image copies the tree; a local build folder's CMake cache would break its build stage.
+grep -qx 'build\*/' "$src/.dockerignore" || fail ".dockerignore does not exclude build*/"
 
 # 2. Every library the binary needs directly comes from a runtime package (libc6 and
 #    libgcc-s1 are essential on every Debian system).
