@@ -27,6 +27,8 @@ grep -qx 'build\*/' "$src/.dockerignore" || fail ".dockerignore does not exclude
 mapfile -t runtime < <(bash "$src/deploy/setup.sh" --print-runtime-packages)
 allowed=" ${runtime[*]} libc6 libgcc-s1 "
 while read -r lib; do
+  # A sanitizer build (CI's second pass) links the sanitizer runtimes; an image never ships one.
+  case $lib in libasan.so* | libubsan.so* | liblsan.so* | libtsan.so*) continue ;; esac
   path=$(ldconfig -p | awk -v l="$lib" '$1 == l && !p { print $NF; p = 1 }')
   [ -n "$path" ] || fail "cannot resolve $lib"
   pkg=$(dpkg -S "$(readlink -f "$path")" 2>/dev/null || dpkg -S "$path")
