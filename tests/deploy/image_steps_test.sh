@@ -72,5 +72,5 @@ exec_start=$(sed -n 's/^ExecStart=//p' "$unit")
 for key in DynamicUser=yes StateDirectory=segscale ProtectSystem=strict NoNewPrivileges=yes; do
   grep -qx "$key" "$unit" || fail "unit lacks $key"
 done
-if command -v systemd-analyze >/dev/null; then systemd-analyze verify "$unit" 2>&1 | grep -v "not found" || true; fi
+if command -v systemd-analyze >/dev/null; then systemd-analyze verify "$unit" 2>&1 | grep -v -e "not found" -e "is not executable" || true; fi
 echo "ok systemd unit"
