@@ -7,6 +7,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 
 #include "tests/support/small_cell.h"
@@ -140,6 +141,46 @@ TEST(ShearCell, NeighbourListNeverMissesATouchingPair) {
   }
   EXPECT_GT(checked_contacts, steps * 200);  // about 650 grains in a dense bed: ~340 contacts
   EXPECT_GT(sys.rebuilds() - r0, 0);         // the list did have to be rebuilt under shear
+}
+
+// Reordering particles by cell at a rebuild (what a shear cell does) relabels them and may give
+// a pair a new owner, whose stored tangential history must then change sign. Done right, the
+// relabelled system follows the same trajectory up to rounding; a lost or wrongly signed
+// history of a settled bed's contacts (xi ~ 1e-7 m) would move grains by far more within 50
+// steps. From a settled small cell, the same state stepped with and without reordering.
+TEST(ShearCell, ReorderingChangesOnlyLabelsAndRounding) {
+  const auto s = small_cell("L2");
+  ShearCell cell(s, 1);
+  ASSERT_TRUE(cell.prepare(nullptr, {}).is_ok());
+  ASSERT_TRUE(cell.shear(nullptr, {}, 200).is_ok());
+  SystemState st = cell.snapshot().system;
+  int with_history = 0;
+  for (double h : st.list.hx) with_history += h != 0;
+  ASSERT_GT(with_history, 50);        // a settled bed: contacts carry history into the reordering
+  for (auto& z : st.ref_z) z += 1.0;  // both runs rebuild at their next step
+  ContactLaw law;
+  law.kn_npm = s.kn_npm, law.kt_npm = s.kt_npm, law.gamma_n = s.gamma_n, law.gamma_t = s.gamma_t;
+  law.per_effective_mass = s.damping == Damping::kPerEffectiveMass, law.friction = s.friction;
+  auto run = [&](bool reorder) {
+    System t(st.p, s.length_m, s.width_m, law, cell.scene().dt_s, s.gravity_mps2, true);
+    t.set_reorder(reorder);
+    t.restore(st);
+    for (int k = 0; k < 50; ++k) t.step();
+    return t.particles();
+  };
+  const Particles a = run(false), b = run(true);
+  EXPECT_NE(a.z, b.z);  // the labels did change
+  auto sorted = [](std::vector<double> v) {
+    std::sort(v.begin(), v.end());
+    return v;
+  };
+  for (auto field : {&Particles::z, &Particles::x, &Particles::wx, &Particles::wy}) {
+    const auto sa = sorted(a.*field), sb = sorted(b.*field);
+    double worst = 0, scale = 0;
+    for (std::size_t i = 0; i < sa.size(); ++i)
+      worst = std::max(worst, std::abs(sa[i] - sb[i])), scale = std::max(scale, std::abs(sa[i]));
+    EXPECT_LT(worst, 1e-9 * scale);
+  }
 }
 
 TEST(ShearCell, SameSeedSameRunAndAnotherSeedAnotherPacking) {
