@@ -10,7 +10,8 @@
 namespace segscale::storage {
 namespace {
 
-constexpr char kMagic[8] = {'S', 'G', 'S', 'N', 'A', 'P', '0', '1'};
+// 02: the rebuild test's layer drifts joined the state.
+constexpr char kMagic[8] = {'S', 'G', 'S', 'N', 'A', 'P', '0', '2'};
 
 std::uint64_t fnv1a(const std::string& s) {
   std::uint64_t h = 1469598103934665603ULL;
@@ -92,6 +93,7 @@ void layout(IO& io, dem::ShearCellState& s) {
   auto& nl = s.system.list;
   io.vec(nl.start), io.vec(nl.partner), io.vec(nl.hx), io.vec(nl.hy), io.vec(nl.hz);
   io.vec(s.system.ref_x), io.vec(s.system.ref_y), io.vec(s.system.ref_z);
+  io.vec(s.system.drift_u_m), io.vec(s.system.drift_du_m);
   io.pod(s.system.lid);
   io.pod(s.system.drag_tau_s), io.pod(s.system.step), io.pod(s.system.rebuilds);
   io.pod(s.system.skin_m), io.pod(s.system.r_cell_m);
@@ -139,6 +141,11 @@ Result<dem::ShearCellState> read_snapshot(const std::string& path, const std::st
   in.read(magic, sizeof magic);
   in.read(reinterpret_cast<char*>(&n), sizeof n);
   in.read(reinterpret_cast<char*>(&h), sizeof h);
+  if (in && std::memcmp(magic, kMagic, 6) == 0 && std::memcmp(magic, kMagic, 8) != 0) {
+    return Status(Code::kFailed, "snapshot '" + path + "' has format " + std::string(magic + 6, 2) +
+                                     ", this segscale reads " + std::string(kMagic + 6, 2) +
+                                     "; start the run afresh");
+  }
   if (!in || std::memcmp(magic, kMagic, sizeof magic) != 0 || n > (std::uint64_t(1) << 36)) {
     return Status(Code::kFailed, "'" + path + "' is not a segscale snapshot");
   }

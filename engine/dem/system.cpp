@@ -78,63 +78,58 @@ void System::initialise() {
 // (dr: displacement since the rebuild). Testing max |dr| < skin/2 is the usual sufficient
 // condition, but in a shear cell the grains under the lid all travel at nearly u0, so it fires
 // every few steps although neighbours hardly move relative to each other. Here each horizontal
-// layer (at least a cut-off thick, so ordinary pairs span adjacent layers only) has its mean
-// streamwise displacement U_a, and dev_i = |dr_i - U_a x|. For i in layer a and j in layer b,
-// |dr_i - dr_j| <= dev_i + dev_j + |U_a - U_b|, so the list is valid while that bound stays
-// below the skin for a == b, adjacent layers, and the layers a big particle's pairs reach. On
-// the quick cell this cuts rebuilds several-fold; it is exact, not a heuristic.
+// layer (at least a cut-off thick, so ordinary pairs span adjacent layers only) has a reference
+// streamwise drift U_a, and dev_i = |dr_i - U_a x|. For i in layer a and j in layer b,
+// |dr_i - dr_j| <= dev_i + dev_j + |U_a - U_b| whatever the U are, so the list is valid while
+// that bound stays below the skin for a == b, adjacent layers, and the layers a big particle's
+// pairs reach. On the quick cell this cuts rebuilds several-fold; it is exact, not a heuristic.
+// Because any U gives a valid bound, U_a need not be this step's mean drift (which would take
+// a second pass over the particles): it is the mean drift of the last step extrapolated by one
+// step, and the deviations are measured against it while step() moves the particles.
 bool System::needs_rebuild() {
-  const auto& p = st_.p;
-  const std::size_t n = p.size();
+  const std::size_t n = st_.p.size();
   if (n == 0) return false;
-  const std::size_t nl = layer_sum_.size();
-  std::fill(layer_sum_.begin(), layer_sum_.end(), 0.0);
-  std::fill(layer_n_.begin(), layer_n_.end(), 0);
-  // Serial: a fixed summation order, so the decision (and the trajectory) never depends on the
-  // thread count's scheduling.
-  for (std::size_t i = 0; i < n; ++i) {
-    layer_sum_[layer_[i]] += min_image(p.x[i] - st_.ref_x[i], length_m_);
-    ++layer_n_[layer_[i]];
-  }
-  for (std::size_t a = 0; a < nl; ++a) layer_u_[a] = layer_n_[a] ? layer_sum_[a] / layer_n_[a] : 0;
-  layer_dev_.resize(std::max(1, threads_));
-  parallel_ranges(threads_, n, [&](int t, std::size_t b, std::size_t e) {
-    auto& dev = layer_dev_[t];
-    dev.assign(nl, 0.0);
-    for (std::size_t i = b; i < e; ++i) {
-      const auto a = layer_[i];
-      const double dx = min_image(p.x[i] - st_.ref_x[i], length_m_) - layer_u_[a];
-      const double dy = min_image(p.y[i] - st_.ref_y[i], width_m_);
-      const double dz = p.z[i] - st_.ref_z[i];
-      dev[a] = std::max(dev[a], dx * dx + dy * dy + dz * dz);
-    }
-  });
+  const std::size_t nl = layer_n_.size();
+  // Per-thread partials combined in thread order: the same bits for a given thread count.
+  auto& sum = layer_sum_[0];
   auto& md = layer_dev_[0];
-  for (std::size_t t = 1; t < layer_dev_.size(); ++t) {
-    for (std::size_t a = 0; a < nl; ++a) md[a] = std::max(md[a], layer_dev_[t][a]);
+  for (std::size_t t = 1; t < layer_sum_.size(); ++t) {
+    for (std::size_t a = 0; a < nl; ++a) {
+      sum[a] += layer_sum_[t][a];
+      md[a] = std::max(md[a], layer_dev_[t][a]);
+    }
   }
   for (auto& v : md) v = std::sqrt(v);
   const double skin = st_.skin_m;
   auto closes = [&](int a, int b) {
-    return md[a] + md[b] + std::abs(layer_u_[a] - layer_u_[b]) >= skin;
+    return md[a] + md[b] + std::abs(layer_pred_[a] - layer_pred_[b]) >= skin;
   };
+  bool rebuild = false;
   const int ng = int(nl) - 1;  // geometric layers; the last index is the lid
-  for (int a = 0; a < ng; ++a) {
-    if (closes(a, a) || (a + 1 < ng && closes(a, a + 1))) return true;
+  for (int a = 0; a < ng && !rebuild; ++a) {
+    rebuild = closes(a, a) || (a + 1 < ng && closes(a, a + 1));
   }
   if (lid_lo_ <= lid_hi_) {
-    for (int b = std::max(0, lid_lo_ - 1); b <= std::min(ng - 1, lid_hi_ + 1); ++b) {
-      if (closes(ng, b)) return true;
+    for (int b = std::max(0, lid_lo_ - 1); b <= std::min(ng - 1, lid_hi_ + 1) && !rebuild; ++b) {
+      rebuild = closes(ng, b);
     }
   }
   for (const auto& [i, reach] : big_) {
+    if (rebuild) break;
     const int a = layer_[i];
-    for (int b = std::max(0, a - reach); b <= std::min(ng - 1, a + reach); ++b) {
-      if (closes(a, b)) return true;
+    for (int b = std::max(0, a - reach); b <= std::min(ng - 1, a + reach) && !rebuild; ++b) {
+      rebuild = closes(a, b);
     }
-    if (lid_lo_ <= a + reach && a - reach <= lid_hi_ && closes(a, ng)) return true;
+    rebuild = rebuild || (lid_lo_ <= a + reach && a - reach <= lid_hi_ && closes(a, ng));
   }
-  return false;
+  // This step's mean drifts, and the prediction for the next step (a rebuild resets them).
+  for (std::size_t a = 0; a < nl; ++a) {
+    const double u = layer_n_[a] ? sum[a] / layer_n_[a] : 0.0;
+    st_.drift_du_m[a] = u - st_.drift_u_m[a];
+    st_.drift_u_m[a] = u;
+    layer_pred_[a] = u + st_.drift_du_m[a];
+  }
+  return rebuild;
 }
 
 void System::assign_layers() {
@@ -166,19 +161,93 @@ void System::assign_layers() {
       big_.emplace_back(std::int32_t(i), reach);
     }
   }
-  layer_sum_.assign(nl + 1, 0), layer_u_.assign(nl + 1, 0), layer_n_.assign(nl + 1, 0);
+  layer_n_.assign(nl + 1, 0);
+  for (std::size_t i = 0; i < n; ++i) ++layer_n_[layer_[i]];
+  // Drifts from the state when they fit these layers (a restored run goes on with the same
+  // predictions), zero otherwise (right after a rebuild; any prediction keeps the test exact).
+  const auto groups = std::size_t(nl) + 1;  // the lid is the last group
+  if (st_.drift_u_m.size() != groups || st_.drift_du_m.size() != groups) {
+    st_.drift_u_m.assign(groups, 0), st_.drift_du_m.assign(groups, 0);
+  }
+  layer_pred_.resize(groups);
+  for (std::size_t a = 0; a < groups; ++a) layer_pred_[a] = st_.drift_u_m[a] + st_.drift_du_m[a];
+}
+
+void System::balance_ranges() {
+  const std::size_t n = st_.p.size();
+  const auto nt = std::size_t(threads_);
+  bounds_.assign(nt + 1, n);
+  bounds_[0] = 0;
+  const auto& nl = st_.list;
+  if (nl.start.size() != n + 1 || st_.ref_x.size() != n || nt == 1) {
+    for (std::size_t t = 1; t < nt; ++t) bounds_[t] = n * t / nt;
+  } else {
+    // Work of particle i: two for its own update, one per list entry, and five more per entry
+    // that touches (measured: a contact costs about six times a pair that does not, and the
+    // sheared upper half of a cell has more of them per entry). Touching is judged at the
+    // positions of the rebuild, which are part of the state, so a restored run splits alike.
+    const auto& p = st_.p;
+    std::vector<double> work(n + 1, 0.0);
+    for (std::size_t i = 0; i < n; ++i) {
+      double w = 2;
+      for (auto k = nl.start[i]; k < nl.start[i + 1]; ++k) {
+        const std::size_t j = std::size_t(nl.partner[k]);
+        const double dx = min_image(st_.ref_x[i] - st_.ref_x[j], length_m_);
+        const double dy = min_image(st_.ref_y[i] - st_.ref_y[j], width_m_);
+        const double dz = st_.ref_z[i] - st_.ref_z[j];
+        const double rs = p.radius[i] + p.radius[j];
+        w += dx * dx + dy * dy + dz * dz < rs * rs ? 6 : 1;
+      }
+      work[i + 1] = work[i] + w;
+    }
+    std::size_t i = 0;
+    for (std::size_t t = 1; t < nt; ++t) {
+      const double target = work[n] * double(t) / double(nt);
+      while (i < n && work[i] < target) ++i;
+      bounds_[t] = i;
+    }
+  }
+  spill_.resize(nt), plane_buf_.resize(nt);
+  layer_sum_.resize(nt), layer_dev_.resize(nt);
+}
+
+void System::set_threads(int n) {
+  threads_ = n < 1 ? 1 : n;
+  balance_ranges();
+}
+
+template <class F>
+void System::for_ranges(F&& f) {
+  const int nt = threads_;
+  if (nt <= 1) {
+    f(0, std::size_t(0), st_.p.size());
+    return;
+  }
+#pragma omp parallel for schedule(static, 1) num_threads(nt)
+  for (int t = 0; t < nt; ++t) f(t, bounds_[t], bounds_[t + 1]);
 }
 
 void System::permute(const std::vector<std::int32_t>& perm) {
   auto& p = st_.p;
   const std::size_t n = perm.size();
+  std::vector<double*> fields;
+  for (auto* v : {&p.x, &p.y, &p.z, &p.vx, &p.vy, &p.vz, &p.wx, &p.wy, &p.wz, &p.fx, &p.fy, &p.fz,
+                  &p.tx, &p.ty, &p.tz, &p.radius, &p.mass, &p.inv_mass, &p.inv_inertia})
+    fields.push_back(v->data());
+  // One field per task, each through its own scratch row (kept between rebuilds).
+  permute_tmp_.resize(std::max(1, threads_));
+#pragma omp parallel for schedule(static, 1) num_threads(threads_) if (threads_ > 1)
+  for (int t = 0; t < threads_; ++t) {
+    auto& tmp = permute_tmp_[t];
+    for (std::size_t f = std::size_t(t); f < fields.size(); f += std::size_t(threads_)) {
+      tmp.assign(fields[f], fields[f] + n);
+      for (std::size_t k = 0; k < n; ++k) fields[f][k] = tmp[perm[k]];
+    }
+  }
   auto apply = [&](auto& v) {
     auto tmp = v;
     for (std::size_t k = 0; k < n; ++k) v[k] = tmp[perm[k]];
   };
-  for (auto* v : {&p.x, &p.y, &p.z, &p.vx, &p.vy, &p.vz, &p.wx, &p.wy, &p.wz, &p.fx, &p.fy, &p.fz,
-                  &p.tx, &p.ty, &p.tz, &p.radius, &p.mass, &p.inv_mass, &p.inv_inertia})
-    apply(*v);
   apply(p.role);
   apply(p.species);
 }
@@ -186,6 +255,7 @@ void System::permute(const std::vector<std::int32_t>& perm) {
 void System::restore(const SystemState& s) {
   st_ = s;
   if (st_.ref_z.size() == st_.p.size()) assign_layers();
+  balance_ranges();
 }
 
 void System::rebuild() {
@@ -246,6 +316,7 @@ void System::rebuild() {
     for (std::size_t k = 0; k < n; ++k) cell_items[k] = std::int32_t(k);
   }
   st_.ref_x = p.x, st_.ref_y = p.y, st_.ref_z = p.z;
+  st_.drift_u_m.clear(), st_.drift_du_m.clear();  // nothing has drifted since this rebuild
   assign_layers();
 
   NeighborList old = std::move(st_.list);
@@ -257,31 +328,42 @@ void System::rebuild() {
   std::vector<std::size_t> part_begin(parts.size() + 1, n);
 
   // Offsets along one periodic axis covering +-reach cells, each distinct cell once.
-  auto axis_offsets = [](int reach, int ncells) {
-    std::vector<int> v;
+  auto axis_offsets = [](int reach, int ncells, std::vector<int>& v) {
+    v.clear();
     if (2 * reach + 1 >= ncells) {
       for (int k = 0; k < ncells; ++k) v.push_back(k);  // absolute cells
     } else {
       for (int k = -reach; k <= reach; ++k) v.push_back(k);
     }
-    return v;
   };
-  auto consider = [&](std::vector<std::int32_t>& out, std::size_t i, std::size_t j) {
-    if (is_wall(p.role[i]) && is_wall(p.role[j])) return;
+  // Appends j when within the cut-off. Branch-free: j is always written at out[m] and m moves
+  // on only for a partner; about half the candidates are, so a branch here mispredicted at
+  // random and was the search's largest cost. out is kept long enough by the caller.
+  auto consider = [&](std::int32_t* out, std::size_t& m, std::size_t i, std::size_t j) {
     const double dx = min_image(p.x[i] - p.x[j], length_m_);
     const double dy = min_image(p.y[i] - p.y[j], width_m_);
     const double dz = p.z[i] - p.z[j];
     const double cut = p.radius[i] + p.radius[j] + st_.skin_m;
-    if (dx * dx + dy * dy + dz * dz < cut * cut) out.push_back(std::int32_t(j));
+    const bool walls = is_wall(p.role[i]) && is_wall(p.role[j]);
+    out[m] = std::int32_t(j);
+    m += std::size_t(!walls & (dx * dx + dy * dy + dz * dz < cut * cut));
   };
+  // Just reordered, particle indices ascend with the cell index: an ordinary particle, which
+  // owns only its pairs with higher indices, then skips every cell numbered below its own (half
+  // of the 27), since all their particles have lower indices.
+  const bool by_cell = !perm.empty();
+  std::vector<int> ox1, oy1;
+  axis_offsets(1, nx, ox1), axis_offsets(1, ny, oy1);
   // Each thread lists the partners of its own range of i; the ranges are then concatenated in
   // order, so the list is the same whatever the thread count.
   parallel_ranges(threads_, n, [&](int t, std::size_t b, std::size_t e) {
     auto& out = parts[t];
-    out.clear();
+    std::size_t m = 0;  // entries so far; out itself is longer (see consider)
     part_begin[t] = b;
+    std::vector<int> oxb, oyb;  // a big particle's wider offsets
+    auto wrap_cell = [](int c, int nc) { return c < 0 ? c + nc : (c >= nc ? c - nc : c); };
     for (std::size_t i = b; i < e; ++i) {
-      nl.start[i] = std::int32_t(out.size());
+      nl.start[i] = std::int32_t(m);
       int cx, cy, cz;
       cell_of(i, cx, cy, cz);
       const bool big = is_big(i);
@@ -289,32 +371,38 @@ void System::rebuild() {
       const int ry = big ? int(std::ceil((p.radius[i] + r_cell + st_.skin_m) / csy)) : 1;
       const int rz = big ? int(std::ceil((p.radius[i] + r_cell + st_.skin_m) / cs)) : 1;
       const bool absx = 2 * rx + 1 >= nx, absy = 2 * ry + 1 >= ny;
-      const auto ox = axis_offsets(rx, nx), oy = axis_offsets(ry, ny);
+      if (big) axis_offsets(rx, nx, oxb), axis_offsets(ry, ny, oyb);
+      const auto& ox = big ? oxb : ox1;
+      const auto& oy = big ? oyb : oy1;
+      const std::size_t c0 = (std::size_t(cz) * ny + cy) * nx + cx;
       for (int dz = -rz; dz <= rz; ++dz) {
         const int z = cz + dz;
         if (z < 0 || z >= nz) continue;
         for (int oyv : oy) {
-          const int y = absy ? oyv : ((cy + oyv) % ny + ny) % ny;
+          const int y = absy ? oyv : wrap_cell(cy + oyv, ny);
           for (int oxv : ox) {
-            const int x = absx ? oxv : ((cx + oxv) % nx + nx) % nx;
+            const int x = absx ? oxv : wrap_cell(cx + oxv, nx);
             const std::size_t c = (std::size_t(z) * ny + y) * nx + x;
-            for (std::int32_t k = cell_start[c]; k < cell_start[c + 1]; ++k) {
+            if (by_cell && !big && c < c0) continue;
+            const auto k0 = cell_start[c], k1 = cell_start[c + 1];
+            if (out.size() < m + std::size_t(k1 - k0)) out.resize(2 * (m + std::size_t(k1 - k0)));
+            for (std::int32_t k = k0; k < k1; ++k) {
               const std::size_t j = std::size_t(cell_items[k]);
               if (j == i) continue;
               // Ownership of a pair: an ordinary pair belongs to its lower index; a pair with a
               // big particle belongs to the big one (to the lower index if both are big).
-              const bool jbig = is_big(j);
               if (big) {
-                if (jbig && j < i) continue;
+                if (j < i && is_big(j)) continue;
               } else {
-                if (jbig || j < i) continue;
+                if (j < i || is_big(j)) continue;
               }
-              consider(out, i, j);
+              consider(out.data(), m, i, j);
             }
           }
         }
       }
     }
+    out.resize(m);
   });
   std::size_t total = 0;
   std::vector<std::size_t> base(parts.size());
@@ -358,45 +446,45 @@ void System::rebuild() {
       });
     }
   }
+  balance_ranges();
 }
 
 template <bool kTangential>
 void System::compute_forces(PlaneForces* planes) {
   auto& p = st_.p;
   auto& nl = st_.list;
-  const std::size_t n = p.size();
   const int nt = threads_;
   const double kn = law_.kn_npm, kt = law_.kt_npm, mu = law_.friction, dt = dt_s_;
   const double gn = law_.gamma_n, gt = law_.gamma_t;
   const bool pem = law_.per_effective_mass;
   const double L = length_m_, W = width_m_;
   const std::size_t np = planes ? planes->fz_n.size() : 0;
-  if (scratch_.size() != std::size_t(nt)) scratch_.assign(nt, {});
-  std::vector<double> max_overlap(nt, 0.0);
+  max_overlap_.assign(nt, 0.0);
+  lid_part_.assign(nt, 0.0);
   if (planes) {
     std::fill(planes->fx_n.begin(), planes->fx_n.end(), 0.0);
     std::fill(planes->fz_n.begin(), planes->fz_n.end(), 0.0);
   }
 
-  // Half list: the pair (i, j) adds to j as well, which may belong to another range. Range 0
-  // accumulates straight into the particle arrays, every other range into its own buffer;
-  // then each range adds the buffers, in range order, over its own particles.
-  parallel_ranges(nt, n, [&](int t, std::size_t b, std::size_t e) {
+  // Half list: the pair (i, j) adds to j as well. Each range adds straight into the particles
+  // it owns, which it zeroes first (no other thread writes them directly), and spills the
+  // rest: with particles ordered by cell and a pair owned by its lower index, those are the
+  // pairs reaching across the range's upper boundary, plus a big particle's.
+  for_ranges([&](int t, std::size_t b, std::size_t e) {
     for (auto* v : {&p.fx, &p.fy, &p.fz, &p.tx, &p.ty, &p.tz})
       std::fill(v->begin() + b, v->begin() + e, 0.0);
-    if (t > 0) scratch_[t].assign(6 * n + 2 * np, 0.0);
-  });
-  auto body = [&](int t, std::size_t b, std::size_t e) {
-    double *fx, *fy, *fz, *tx, *ty, *tz, *pfx, *pfz;
-    if (t == 0) {
-      fx = p.fx.data(), fy = p.fy.data(), fz = p.fz.data();
-      tx = p.tx.data(), ty = p.ty.data(), tz = p.tz.data();
-      pfx = planes ? planes->fx_n.data() : nullptr, pfz = planes ? planes->fz_n.data() : nullptr;
-    } else {
-      double* buf = scratch_[t].data();
-      fx = buf, fy = fx + n, fz = fy + n, tx = fz + n, ty = tx + n, tz = ty + n;
-      pfx = tz + n, pfz = pfx + np;
+    auto& spill = spill_[t];
+    spill.clear();
+    double *fx = p.fx.data(), *fy = p.fy.data(), *fz = p.fz.data();
+    double *tx = p.tx.data(), *ty = p.ty.data(), *tz = p.tz.data();
+    double *pfx = nullptr, *pfz = nullptr;
+    if (planes && t == 0) {
+      pfx = planes->fx_n.data(), pfz = planes->fz_n.data();
+    } else if (planes) {
+      plane_buf_[t].assign(2 * np, 0.0);
+      pfx = plane_buf_[t].data(), pfz = pfx + np;
     }
+    const std::size_t own = e - b;
     double mo = 0;
     for (std::size_t i = b; i < e; ++i) {
       const double xi = p.x[i], yi = p.y[i], zi = p.z[i], ri = p.radius[i];
@@ -429,21 +517,27 @@ void System::compute_forces(PlaneForces* planes) {
         const double vn = vrx * nrm.x + vry * nrm.y + vrz * nrm.z;
         const double fn = normal_force_n(overlap, vn, kn, pem ? gn * m_eff : gn);
         double fxi = fn * nrm.x, fyi = fn * nrm.y, fzi = fn * nrm.z;
+        // Torque r x F with the contact point at -ri n from i and +rj n from j (force -F_t):
+        // both spheres get -r (n x F_t).
+        double cx = 0, cy = 0, cz = 0;
         if constexpr (kTangential) {
           const Vec3 vt{vrx - vn * nrm.x, vry - vn * nrm.y, vrz - vn * nrm.z};
           Vec3 xi_t{nl.hx[k], nl.hy[k], nl.hz[k]};
           const Vec3 ft = tangential_force_n(xi_t, nrm, vt, dt, kt, pem ? gt * m_eff : gt, mu, fn);
           nl.hx[k] = xi_t.x, nl.hy[k] = xi_t.y, nl.hz[k] = xi_t.z;
           fxi += ft.x, fyi += ft.y, fzi += ft.z;
-          // Torque r x F with the contact point at -ri n from i and +rj n from j (force -F_t).
-          const double cx = nrm.y * ft.z - nrm.z * ft.y;
-          const double cy = nrm.z * ft.x - nrm.x * ft.z;
-          const double cz = nrm.x * ft.y - nrm.y * ft.x;
+          cx = nrm.y * ft.z - nrm.z * ft.y;
+          cy = nrm.z * ft.x - nrm.x * ft.z;
+          cz = nrm.x * ft.y - nrm.y * ft.x;
           tx[i] -= ri * cx, ty[i] -= ri * cy, tz[i] -= ri * cz;
-          tx[j] -= rj * cx, ty[j] -= rj * cy, tz[j] -= rj * cz;
         }
         fx[i] += fxi, fy[i] += fyi, fz[i] += fzi;
-        fx[j] -= fxi, fy[j] -= fyi, fz[j] -= fzi;
+        if (j - b < own) {
+          fx[j] -= fxi, fy[j] -= fyi, fz[j] -= fzi;
+          if constexpr (kTangential) tx[j] -= rj * cx, ty[j] -= rj * cy, tz[j] -= rj * cz;
+        } else {
+          spill.push_back({std::int32_t(j), {-fxi, -fyi, -fzi, -rj * cx, -rj * cy, -rj * cz}});
+        }
         if (np) {
           const double zj = p.z[j];
           const double zlo = std::min(zi, zj), zhi = std::max(zi, zj);
@@ -459,33 +553,30 @@ void System::compute_forces(PlaneForces* planes) {
         }
       }
     }
-    max_overlap[t] = mo;
-  };
-  parallel_ranges(nt, n, body);
-  if (nt > 1) {
-    parallel_ranges(nt, n, [&](int, std::size_t b, std::size_t e) {
-      for (int u = 1; u < nt; ++u) {
-        const double* q = scratch_[u].data();
-        for (std::size_t i = b; i < e; ++i) {
-          p.fx[i] += q[i], p.fy[i] += q[n + i], p.fz[i] += q[2 * n + i];
-          p.tx[i] += q[3 * n + i], p.ty[i] += q[4 * n + i], p.tz[i] += q[5 * n + i];
-        }
-      }
-    });
-  }
+    max_overlap_[t] = mo;
+  });
   for (int u = 1; u < nt && planes; ++u) {
-    const double* q = scratch_[u].data() + 6 * n;
+    const double* q = plane_buf_[u].data();
     for (std::size_t k = 0; k < np; ++k) planes->fx_n[k] += q[k], planes->fz_n[k] += q[np + k];
   }
-  stats_.max_overlap_frac = *std::max_element(max_overlap.begin(), max_overlap.end());
+  stats_.max_overlap_frac = *std::max_element(max_overlap_.begin(), max_overlap_.end());
 
-  // Body forces, preparation drag and the flat backing planes (frictionless: they only keep
-  // grains from slipping through the gaps of the wall-particle layers).
+  // The spilled forces, added by their owners in thread order; then body forces, preparation
+  // drag and the flat backing planes (frictionless: they only keep grains from slipping
+  // through the gaps of the wall-particle layers).
   auto& lid = st_.lid;
   const double plane_top = lid.ref_z_m + lid.plane_offset_m;
   const double drag = st_.drag_tau_s > 0 ? 1.0 / st_.drag_tau_s : 0.0;
-  std::vector<double> lid_part(nt, 0.0);
-  parallel_ranges(nt, n, [&](int t, std::size_t b, std::size_t e) {
+  for_ranges([&](int t, std::size_t b, std::size_t e) {
+    for (int u = 0; u < nt; ++u) {
+      if (u == t) continue;
+      for (const Spill& sp : spill_[u]) {
+        const std::size_t j = std::size_t(sp.j);
+        if (j - b >= e - b) continue;
+        p.fx[j] += sp.f[0], p.fy[j] += sp.f[1], p.fz[j] += sp.f[2];
+        p.tx[j] += sp.f[3], p.ty[j] += sp.f[4], p.tz[j] += sp.f[5];
+      }
+    }
     double lid_fz = 0;
     for (std::size_t i = b; i < e; ++i) {
       if (p.role[i] == Role::kTopWall) {
@@ -507,17 +598,17 @@ void System::compute_forces(PlaneForces* planes) {
         lid_fz += f;
       }
     }
-    lid_part[t] = lid_fz;
+    lid_part_[t] = lid_fz;
   });
   lid.fz_n = 0;
-  for (double f : lid_part) lid.fz_n += f;  // in thread order
+  for (double f : lid_part_) lid.fz_n += f;  // in thread order
 }
 
 void System::step(PlaneForces* planes) {
   auto& p = st_.p;
   auto& lid = st_.lid;
-  const std::size_t n = p.size();
   const double h = 0.5 * dt_s_, dt = dt_s_;
+  const double L = length_m_, W = width_m_;
   auto lid_acc = [&] {
     double a = (lid.fz_n - lid.load_n) / lid.mass_kg - gravity_;
     if (lid.drag_tau_s > 0) a -= lid.vz_mps / lid.drag_tau_s;
@@ -527,20 +618,31 @@ void System::step(PlaneForces* planes) {
     lid.vz_mps += h * lid_acc();
     lid.ref_z_m += dt * lid.vz_mps;
   }
-  parallel_ranges(threads_, n, [&](int, std::size_t b, std::size_t e) {
+  // Kick, drift, and the rebuild test's measurements of where each particle went (see
+  // needs_rebuild), in one pass while the particle is in registers.
+  const std::size_t nlay = layer_n_.size();
+  for_ranges([&](int t, std::size_t b, std::size_t e) {
+    auto& sum = layer_sum_[t];
+    auto& dev = layer_dev_[t];
+    sum.assign(nlay, 0.0), dev.assign(nlay, 0.0);
     for (std::size_t i = b; i < e; ++i) {
       const double im = p.inv_mass[i];
-      if (im == 0) {
-        if (p.role[i] == Role::kTopWall && lid.enabled) {
-          p.vx[i] = lid.vx_mps, p.vy[i] = 0, p.vz[i] = lid.vz_mps;
-          p.x[i] += dt * lid.vx_mps, p.z[i] += dt * lid.vz_mps;
-        }
-        continue;
+      if (im != 0) {
+        p.vx[i] += h * p.fx[i] * im, p.vy[i] += h * p.fy[i] * im, p.vz[i] += h * p.fz[i] * im;
+        const double ii = p.inv_inertia[i];
+        p.wx[i] += h * p.tx[i] * ii, p.wy[i] += h * p.ty[i] * ii, p.wz[i] += h * p.tz[i] * ii;
+        p.x[i] += dt * p.vx[i], p.y[i] += dt * p.vy[i], p.z[i] += dt * p.vz[i];
+      } else if (p.role[i] == Role::kTopWall && lid.enabled) {
+        p.vx[i] = lid.vx_mps, p.vy[i] = 0, p.vz[i] = lid.vz_mps;
+        p.x[i] += dt * lid.vx_mps, p.z[i] += dt * lid.vz_mps;
       }
-      p.vx[i] += h * p.fx[i] * im, p.vy[i] += h * p.fy[i] * im, p.vz[i] += h * p.fz[i] * im;
-      const double ii = p.inv_inertia[i];
-      p.wx[i] += h * p.tx[i] * ii, p.wy[i] += h * p.ty[i] * ii, p.wz[i] += h * p.tz[i] * ii;
-      p.x[i] += dt * p.vx[i], p.y[i] += dt * p.vy[i], p.z[i] += dt * p.vz[i];
+      const auto a = layer_[i];
+      const double ux = min_image(p.x[i] - st_.ref_x[i], L);
+      sum[a] += ux;
+      const double dx = ux - layer_pred_[a];
+      const double dy = min_image(p.y[i] - st_.ref_y[i], W);
+      const double dz = p.z[i] - st_.ref_z[i];
+      dev[a] = std::max(dev[a], dx * dx + dy * dy + dz * dz);
     }
   });
   if (needs_rebuild()) rebuild();
@@ -549,7 +651,7 @@ void System::step(PlaneForces* planes) {
   else
     compute_forces<false>(planes);
   if (lid.enabled) lid.vz_mps += h * lid_acc();
-  parallel_ranges(threads_, n, [&](int, std::size_t b, std::size_t e) {
+  for_ranges([&](int, std::size_t b, std::size_t e) {
     for (std::size_t i = b; i < e; ++i) {
       const double im = p.inv_mass[i];
       if (im == 0) {

@@ -8,9 +8,9 @@
 // that moves at a set x velocity and whose z motion follows its contact forces, weight and the
 // applied load. Wall particles count as infinitely heavy in m_eff (as in the stability report).
 //
-// Thread safety: one System is driven by one thread; it uses OpenMP inside compute_forces().
-// Determinism: for a given state and thread count a step gives identical bits (static loop
-// partition, per-thread force buffers reduced in thread order).
+// Thread safety: one System is driven by one thread; it uses OpenMP inside step().
+// Determinism: for a given state and thread count a step gives identical bits (a partition of
+// the particles that depends only on the list, per-thread buffers reduced in thread order).
 #pragma once
 
 #include <cstdint>
@@ -69,6 +69,9 @@ struct SystemState {
   Particles p;
   NeighborList list;
   std::vector<double> ref_x, ref_y, ref_z;
+  // Each rebuild-test layer's mean streamwise drift since the rebuild at the last step, and its
+  // change over that step: the next step's test extrapolates from them (see needs_rebuild).
+  std::vector<double> drift_u_m, drift_du_m;
   Lid lid;
   double drag_tau_s = 0;
   long long step = 0;
@@ -99,7 +102,7 @@ class System {
   const Lid& lid() const { return st_.lid; }
   // Viscous drag -m v / tau on free particles (preparation only); tau <= 0 turns it off.
   void set_drag(double tau_s) { st_.drag_tau_s = tau_s; }
-  void set_threads(int n) { threads_ = n < 1 ? 1 : n; }
+  void set_threads(int n);
   // Verlet skin; the list is rebuilt before any pair can have closed it (see needs_rebuild). Set
   // before initialise().
   void set_skin(double skin_m) { st_.skin_m = skin_m; }
@@ -137,9 +140,13 @@ class System {
   void rebuild();
   bool needs_rebuild();
   void assign_layers();
+  void balance_ranges();
   void permute(const std::vector<std::int32_t>& perm);
   template <bool kTangential>
   void compute_forces(PlaneForces* planes);
+  // Runs f(thread, begin, end) over the balanced particle ranges (bounds_), one per thread.
+  template <class F>
+  void for_ranges(F&& f);
 
   SystemState st_;
   double length_m_, width_m_;
@@ -151,8 +158,20 @@ class System {
   bool reorder_ = false;
   ForceStats stats_;
   bool diverged_ = false;
-  // Per-thread scratch for the force reduction (never part of the state: recomputed each step).
-  std::vector<std::vector<double>> scratch_;
+  // Thread t owns particles [bounds_[t], bounds_[t+1]), split so that each range holds about
+  // the same number of list entries plus particles (the pair loop's and the integration's
+  // work), recomputed at each rebuild. A pair loop thread adds forces straight into the
+  // particles it owns and spills those on other threads' particles (the pairs across a range
+  // boundary: a few per cent) into spill_[t], which the owners add in thread order.
+  std::vector<std::size_t> bounds_;
+  struct Spill {
+    std::int32_t j;
+    double f[6];  // fx, fy, fz, tx, ty, tz
+  };
+  std::vector<std::vector<Spill>> spill_;
+  std::vector<std::vector<double>> plane_buf_;    // per thread: fx then fz of each plane
+  std::vector<double> max_overlap_, lid_part_;    // per thread
+  std::vector<std::vector<double>> permute_tmp_;  // per thread, reused at every rebuild
   // Horizontal layers of the rebuild test, by each particle's position at the last rebuild
   // (derived from the state, so restore() recomputes them). big_ lists the particles larger
   // than the cells are sized for, with the number of layers their pairs may span.
@@ -160,9 +179,11 @@ class System {
   std::vector<std::int32_t> layer_;
   std::vector<std::pair<std::int32_t, int>> big_;
   int lid_lo_ = 0, lid_hi_ = -1;  // geometric layers the lid's particles sit in
-  std::vector<double> layer_sum_, layer_u_;
   std::vector<int> layer_n_;
-  std::vector<std::vector<double>> layer_dev_;  // per thread, per layer
+  // Per thread, per layer: the sum of streamwise drifts and the largest squared deviation from
+  // the predicted drift, measured while the particles are moved (one pass, no second read).
+  std::vector<std::vector<double>> layer_sum_, layer_dev_;
+  std::vector<double> layer_pred_;  // the drift each layer's deviations are measured against
 };
 
 }  // namespace segscale::dem

@@ -50,5 +50,20 @@ TEST(SnapshotFile, RefusesForeignAndDamagedSnapshots) {
   EXPECT_EQ(read_snapshot(path + ".none", "scene-A").status().code(), Code::kNotFound);
 }
 
+TEST(SnapshotFile, AnOlderFormatIsNamedNotCalledForeign) {
+  const auto s = testing::small_cell("M2");
+  const std::string path = ::testing::TempDir() + "snap3.bin";
+  dem::ShearCell a(s, 1);
+  ASSERT_TRUE(write_snapshot(path, a.snapshot(), "scene-A").is_ok());
+  {
+    std::fstream f(path, std::ios::in | std::ios::out | std::ios::binary);
+    f.seekp(6);
+    f.write("01", 2);  // the layout before the rebuild test's drifts joined the state
+  }
+  const auto r = read_snapshot(path, "scene-A");
+  ASSERT_FALSE(r.is_ok());
+  EXPECT_NE(r.status().message().find("has format 01"), std::string::npos) << r.status().message();
+}
+
 }  // namespace
 }  // namespace segscale::storage

@@ -183,6 +183,58 @@ TEST(ShearCell, ReorderingChangesOnlyLabelsAndRounding) {
   }
 }
 
+// With several threads each one adds pair forces straight into the particles of its own range
+// and hands the rest (pairs across a range boundary, and a big intruder's, owned by the big
+// particle whatever the index) to their owners. A force lost or counted twice would move the
+// grains by far more than rounding within 50 steps; done right, 2 and 3 threads follow the
+// 1-thread trajectory up to rounding, plane sums included. Tolerance 1e-9 relative: 50 steps of
+// a dense bed amplify 1e-16 differences by a few orders of magnitude, no more.
+TEST(ShearCell, ThreadCountChangesOnlyRounding) {
+  const auto s = small_cell("L2");  // its 2.25 mm intruder is a big particle
+  ShearCell cell(s, 1);
+  ASSERT_TRUE(cell.prepare(nullptr, {}).is_ok());
+  ASSERT_TRUE(cell.shear(nullptr, {}, 200).is_ok());
+  const SystemState st = cell.snapshot().system;
+  ContactLaw law;
+  law.kn_npm = s.kn_npm, law.kt_npm = s.kt_npm, law.gamma_n = s.gamma_n, law.gamma_t = s.gamma_t;
+  law.per_effective_mass = s.damping == Damping::kPerEffectiveMass, law.friction = s.friction;
+  struct Run {
+    Particles p;
+    PlaneForces planes;
+    long long rebuilds;
+  };
+  auto run = [&](int threads) {
+    System t(st.p, s.length_m, s.width_m, law, cell.scene().dt_s, s.gravity_mps2, true);
+    t.set_reorder(false);  // the same labels in every run, so fields compare index by index
+    t.restore(st);
+    t.set_threads(threads);
+    Run r;
+    r.planes.z0_m = 0.002, r.planes.dz_m = 0.002;
+    r.planes.fx_n.assign(20, 0), r.planes.fz_n.assign(20, 0);
+    for (int k = 0; k < 49; ++k) t.step();
+    t.step(&r.planes);
+    r.p = t.particles();
+    r.rebuilds = t.rebuilds() - st.rebuilds;
+    return r;
+  };
+  const Run a = run(1);
+  EXPECT_GT(a.rebuilds, 0);  // the ranges were rebalanced at least once
+  auto close = [](const std::vector<double>& x, const std::vector<double>& y, const char* what) {
+    ASSERT_EQ(x.size(), y.size());
+    double worst = 0, scale = 0;
+    for (std::size_t i = 0; i < x.size(); ++i)
+      worst = std::max(worst, std::abs(x[i] - y[i])), scale = std::max(scale, std::abs(x[i]));
+    EXPECT_LT(worst, 1e-9 * scale) << what;
+  };
+  for (int threads : {2, 3}) {
+    const Run b = run(threads);
+    close(a.p.z, b.p.z, "z"), close(a.p.x, b.p.x, "x"), close(a.p.vz, b.p.vz, "vz");
+    close(a.p.wy, b.p.wy, "wy"), close(a.p.fz, b.p.fz, "fz"), close(a.p.tx, b.p.tx, "tx");
+    close(a.planes.fz_n, b.planes.fz_n, "plane fz"),
+        close(a.planes.fx_n, b.planes.fx_n, "plane fx");
+  }
+}
+
 TEST(ShearCell, SameSeedSameRunAndAnotherSeedAnotherPacking) {
   auto run = [](std::uint64_t seed, int threads) {
     auto s = small_cell("M2");
