@@ -27,6 +27,52 @@ void parallel_ranges(int threads, std::size_t n, F&& f) {
   for (int t = 0; t < threads; ++t) f(t, n * t / threads, n * (t + 1) / threads);
 }
 
+// Velocities of one particle as a contact sees them.
+struct Kinematics {
+  double vx, vy, vz, wx, wy, wz;
+};
+
+// One contact of the linear spring-dashpot law with Coulomb-capped tangential history (paper
+// Eq. 3), shared by the pair loop and the sub-stepped intruder. (dx, dy, dz) = x_i - x_j at
+// distance r2 < (ri + rj)^2; xi is the pair's tangential history (updated). Returns the force
+// on i in f and -(n x F_t) in c (each sphere's torque is its radius times c).
+template <bool kTangential>
+inline void contact_force(double dx, double dy, double dz, double r2, double ri, double rj,
+                          double m_eff, const Kinematics& a, const Kinematics& b,
+                          const ContactLaw& law, double dt, double* hx, double* hy, double* hz,
+                          double f[3], double c[3]) {
+  const double r = std::sqrt(r2);
+  const double overlap = ri + rj - r;
+  const double inv_r = 1.0 / r;
+  const Vec3 nrm{dx * inv_r, dy * inv_r, dz * inv_r};
+  const bool pem = law.per_effective_mass;
+  // Relative velocity of i's contact point against j's: v_i - v_j - (ri w_i + rj w_j) x n.
+  const double ox = ri * a.wx + rj * b.wx;
+  const double oy = ri * a.wy + rj * b.wy;
+  const double oz = ri * a.wz + rj * b.wz;
+  const double vrx = a.vx - b.vx - (oy * nrm.z - oz * nrm.y);
+  const double vry = a.vy - b.vy - (oz * nrm.x - ox * nrm.z);
+  const double vrz = a.vz - b.vz - (ox * nrm.y - oy * nrm.x);
+  const double vn = vrx * nrm.x + vry * nrm.y + vrz * nrm.z;
+  const double fn =
+      normal_force_n(overlap, vn, law.kn_npm, pem ? law.gamma_n * m_eff : law.gamma_n);
+  f[0] = fn * nrm.x, f[1] = fn * nrm.y, f[2] = fn * nrm.z;
+  c[0] = c[1] = c[2] = 0;
+  if constexpr (kTangential) {
+    const Vec3 vt{vrx - vn * nrm.x, vry - vn * nrm.y, vrz - vn * nrm.z};
+    Vec3 xi_t{*hx, *hy, *hz};
+    const Vec3 ft = tangential_force_n(xi_t, nrm, vt, dt, law.kt_npm,
+                                       pem ? law.gamma_t * m_eff : law.gamma_t, law.friction, fn);
+    *hx = xi_t.x, *hy = xi_t.y, *hz = xi_t.z;
+    f[0] += ft.x, f[1] += ft.y, f[2] += ft.z;
+    // Torque r x F with the contact point at -ri n from i and +rj n from j (force -F_t): both
+    // spheres get -r (n x F_t).
+    c[0] = -(nrm.y * ft.z - nrm.z * ft.y);
+    c[1] = -(nrm.z * ft.x - nrm.x * ft.z);
+    c[2] = -(nrm.x * ft.y - nrm.y * ft.x);
+  }
+}
+
 }  // namespace
 
 void Particles::add(double px, double py, double pz, double r, double density, Role ro,
@@ -454,8 +500,7 @@ void System::compute_forces(PlaneForces* planes) {
   auto& p = st_.p;
   auto& nl = st_.list;
   const int nt = threads_;
-  const double kn = law_.kn_npm, kt = law_.kt_npm, mu = law_.friction, dt = dt_s_;
-  const double gn = law_.gamma_n, gt = law_.gamma_t;
+  const double kn = law_.kn_npm, gn = law_.gamma_n, dt = dt_s_;
   const bool pem = law_.per_effective_mass;
   const double L = length_m_, W = width_m_;
   const std::size_t np = planes ? planes->fz_n.size() : 0;
@@ -489,6 +534,7 @@ void System::compute_forces(PlaneForces* planes) {
     for (std::size_t i = b; i < e; ++i) {
       const double xi = p.x[i], yi = p.y[i], zi = p.z[i], ri = p.radius[i];
       const double imi = p.inv_mass[i];
+      const Kinematics ki{p.vx[i], p.vy[i], p.vz[i], p.wx[i], p.wy[i], p.wz[i]};
       for (auto k = nl.start[i]; k < nl.start[i + 1]; ++k) {
         const std::size_t j = std::size_t(nl.partner[k]);
         const double dx = min_image(xi - p.x[j], L);
@@ -500,43 +546,24 @@ void System::compute_forces(PlaneForces* planes) {
           if constexpr (kTangential) nl.hx[k] = nl.hy[k] = nl.hz[k] = 0;
           continue;
         }
-        const double r = std::sqrt(r2);
-        const double overlap = rsum - r;
-        const double inv_r = 1.0 / r;
-        const Vec3 nrm{dx * inv_r, dy * inv_r, dz * inv_r};
         const double rj = p.radius[j];
-        mo = std::max(mo, overlap / (2 * std::min(ri, rj)));
+        mo = std::max(mo, (rsum - std::sqrt(r2)) / (2 * std::min(ri, rj)));
         const double m_eff = 1.0 / (imi + p.inv_mass[j]);
-        // Relative velocity of i's contact point against j's: v_i - v_j - (ri w_i + rj w_j) x n.
-        const double ox = ri * p.wx[i] + rj * p.wx[j];
-        const double oy = ri * p.wy[i] + rj * p.wy[j];
-        const double oz = ri * p.wz[i] + rj * p.wz[j];
-        const double vrx = p.vx[i] - p.vx[j] - (oy * nrm.z - oz * nrm.y);
-        const double vry = p.vy[i] - p.vy[j] - (oz * nrm.x - ox * nrm.z);
-        const double vrz = p.vz[i] - p.vz[j] - (ox * nrm.y - oy * nrm.x);
-        const double vn = vrx * nrm.x + vry * nrm.y + vrz * nrm.z;
-        const double fn = normal_force_n(overlap, vn, kn, pem ? gn * m_eff : gn);
-        double fxi = fn * nrm.x, fyi = fn * nrm.y, fzi = fn * nrm.z;
-        // Torque r x F with the contact point at -ri n from i and +rj n from j (force -F_t):
-        // both spheres get -r (n x F_t).
-        double cx = 0, cy = 0, cz = 0;
-        if constexpr (kTangential) {
-          const Vec3 vt{vrx - vn * nrm.x, vry - vn * nrm.y, vrz - vn * nrm.z};
-          Vec3 xi_t{nl.hx[k], nl.hy[k], nl.hz[k]};
-          const Vec3 ft = tangential_force_n(xi_t, nrm, vt, dt, kt, pem ? gt * m_eff : gt, mu, fn);
-          nl.hx[k] = xi_t.x, nl.hy[k] = xi_t.y, nl.hz[k] = xi_t.z;
-          fxi += ft.x, fyi += ft.y, fzi += ft.z;
-          cx = nrm.y * ft.z - nrm.z * ft.y;
-          cy = nrm.z * ft.x - nrm.x * ft.z;
-          cz = nrm.x * ft.y - nrm.y * ft.x;
-          tx[i] -= ri * cx, ty[i] -= ri * cy, tz[i] -= ri * cz;
-        }
+        const Kinematics kj{p.vx[j], p.vy[j], p.vz[j], p.wx[j], p.wy[j], p.wz[j]};
+        double f[3], c[3];
+        double *hx = nullptr, *hy = nullptr, *hz = nullptr;
+        if constexpr (kTangential) hx = &nl.hx[k], hy = &nl.hy[k], hz = &nl.hz[k];
+        contact_force<kTangential>(dx, dy, dz, r2, ri, rj, m_eff, ki, kj, law_, dt, hx, hy, hz, f,
+                                   c);
+        const double fxi = f[0], fyi = f[1], fzi = f[2];
+        const double cx = c[0], cy = c[1], cz = c[2];
+        if constexpr (kTangential) tx[i] += ri * cx, ty[i] += ri * cy, tz[i] += ri * cz;
         fx[i] += fxi, fy[i] += fyi, fz[i] += fzi;
         if (j - b < own) {
           fx[j] -= fxi, fy[j] -= fyi, fz[j] -= fzi;
-          if constexpr (kTangential) tx[j] -= rj * cx, ty[j] -= rj * cy, tz[j] -= rj * cz;
+          if constexpr (kTangential) tx[j] += rj * cx, ty[j] += rj * cy, tz[j] += rj * cz;
         } else {
-          spill.push_back({std::int32_t(j), {-fxi, -fyi, -fzi, -rj * cx, -rj * cy, -rj * cz}});
+          spill.push_back({std::int32_t(j), {-fxi, -fyi, -fzi, rj * cx, rj * cy, rj * cz}});
         }
         if (np) {
           const double zj = p.z[j];
