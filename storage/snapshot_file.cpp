@@ -10,7 +10,8 @@
 namespace segscale::storage {
 namespace {
 
-// 02: the rebuild test's layer drifts joined the state.
+// 02: the rebuild test's layer drifts and the sub-stepped intruder's partner forces joined
+// the state.
 constexpr char kMagic[8] = {'S', 'G', 'S', 'N', 'A', 'P', '0', '2'};
 
 std::uint64_t fnv1a(const std::string& s) {
@@ -94,6 +95,7 @@ void layout(IO& io, dem::ShearCellState& s) {
   io.vec(nl.start), io.vec(nl.partner), io.vec(nl.hx), io.vec(nl.hy), io.vec(nl.hz);
   io.vec(s.system.ref_x), io.vec(s.system.ref_y), io.vec(s.system.ref_z);
   io.vec(s.system.drift_u_m), io.vec(s.system.drift_du_m);
+  io.vec(s.system.mts_partner), io.vec(s.system.mts_force);
   io.pod(s.system.lid);
   io.pod(s.system.drag_tau_s), io.pod(s.system.step), io.pod(s.system.rebuilds);
   io.pod(s.system.skin_m), io.pod(s.system.r_cell_m);

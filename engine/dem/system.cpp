@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <numbers>
 
 #include "engine/dem/contact/normal.h"
@@ -73,6 +74,21 @@ inline void contact_force(double dx, double dy, double dz, double r2, double ri,
   }
 }
 
+// Adds a contact's force on the upper particle to every plane strictly between the centres.
+inline void add_to_planes(const PlaneForces& planes, double* pfx, double* pfz, double zi, double zj,
+                          double fxi, double fzi) {
+  const long np = long(planes.fz_n.size());
+  const double zlo = std::min(zi, zj), zhi = std::max(zi, zj);
+  const double sgn = zi > zj ? 1.0 : -1.0;  // force on the upper particle
+  const long k0 = std::max(0L, long(std::ceil((zlo - planes.z0_m) / planes.dz_m)));
+  const long k1 = std::min(np - 1, long(std::floor((zhi - planes.z0_m) / planes.dz_m)));
+  for (long q = k0; q <= k1; ++q) {
+    const double zq = planes.z0_m + q * planes.dz_m;
+    if (zq <= zlo || zq >= zhi) continue;
+    pfx[q] += sgn * fxi, pfz[q] += sgn * fzi;
+  }
+}
+
 }  // namespace
 
 void Particles::add(double px, double py, double pz, double r, double density, Role ro,
@@ -114,10 +130,23 @@ void System::initialise() {
   const std::size_t n = sorted_r.size();
   st_.r_cell_m = n ? 1.05 * sorted_r[std::min(n - 1, (n * 95) / 100)] : 0;
   rebuild();
+  fast_raw_.clear();
+  fast_lid_fz_ = 0, fast_overlap_ = 0;
+  fast_planes_target_ = nullptr;
+  st_.mts_partner.clear(), st_.mts_force.clear();
+  // The sub-stepped particles' forces at the start, given in full to their partners too (and
+  // taken as the previous step's average, which the first step extrapolates from).
+  if (!fast_.empty() && law_.has_tangential())
+    fast_forces<true>(dt_s_, dt_s_ / substeps_, 1.0, false);
+  else if (!fast_.empty())
+    fast_forces<false>(dt_s_, dt_s_ / substeps_, 1.0, false);
+  aggregate_fast();
+  fast_spill_ = fast_avg_;
   if (law_.has_tangential())
     compute_forces<true>(nullptr);
   else
     compute_forces<false>(nullptr);
+  finish_fast(nullptr);
 }
 
 // The list stays valid while no pair has closed the skin: |dr_i - dr_j| < skin for every pair
@@ -168,6 +197,7 @@ bool System::needs_rebuild() {
     }
     rebuild = rebuild || (lid_lo_ <= a + reach && a - reach <= lid_hi_ && closes(a, ng));
   }
+  rebuild = rebuild || (!fast_.empty() && fast_pairs_close(md));
   // This step's mean drifts, and the prediction for the next step (a rebuild resets them).
   for (std::size_t a = 0; a < nl; ++a) {
     const double u = layer_n_[a] ? sum[a] / layer_n_[a] : 0.0;
@@ -301,6 +331,7 @@ void System::permute(const std::vector<std::int32_t>& perm) {
 void System::restore(const SystemState& s) {
   st_ = s;
   if (st_.ref_z.size() == st_.p.size()) assign_layers();
+  find_fast();
   balance_ranges();
 }
 
@@ -315,6 +346,8 @@ void System::rebuild() {
 
   const double r_cell = st_.r_cell_m;
   auto is_big = [&](std::size_t i) { return p.radius[i] > r_cell; };
+  double r_max = 0;
+  for (double r : p.radius) r_max = std::max(r_max, r);
   const double cs = 2 * r_cell + st_.skin_m;
   const int nx = std::max(1, int(length_m_ / cs)), ny = std::max(1, int(width_m_ / cs));
   double zmin = INFINITY, zmax = -INFINITY;
@@ -360,7 +393,29 @@ void System::rebuild() {
     for (std::size_t k = 0; k < n; ++k) idx[k] = cell_idx[perm[k]];
     cell_idx.swap(idx);
     for (std::size_t k = 0; k < n; ++k) cell_items[k] = std::int32_t(k);
+    if (!st_.mts_partner.empty()) {  // the partners' last averages follow them to new indices
+      std::vector<std::int32_t> inv(n);
+      for (std::size_t k = 0; k < n; ++k) inv[std::size_t(perm[k])] = std::int32_t(k);
+      std::vector<std::pair<std::int32_t, std::size_t>> order;
+      for (std::size_t q = 0; q < st_.mts_partner.size(); ++q)
+        order.emplace_back(inv[std::size_t(st_.mts_partner[q])], q);
+      std::sort(order.begin(), order.end());
+      std::vector<double> f;
+      for (std::size_t q = 0; q < order.size(); ++q) {
+        st_.mts_partner[q] = order[q].first;
+        f.insert(f.end(), st_.mts_force.begin() + std::ptrdiff_t(6 * order[q].second),
+                 st_.mts_force.begin() + std::ptrdiff_t(6 * order[q].second + 6));
+      }
+      st_.mts_force.swap(f);
+    }
   }
+  find_fast();
+  // Ownership rank: a sub-stepped particle owns all its pairs (its sub-steps then walk its own
+  // row only), a big one all but those, an ordinary one those with higher-indexed ordinary
+  // particles. Only an owner searches wide enough to find every partner.
+  auto rank = [&](std::size_t i) {
+    return !fast_slot_.empty() && fast_slot_[i] >= 0 ? 2 : (is_big(i) ? 1 : 0);
+  };
   st_.ref_x = p.x, st_.ref_y = p.y, st_.ref_z = p.z;
   st_.drift_u_m.clear(), st_.drift_du_m.clear();  // nothing has drifted since this rebuild
   assign_layers();
@@ -412,10 +467,12 @@ void System::rebuild() {
       nl.start[i] = std::int32_t(m);
       int cx, cy, cz;
       cell_of(i, cx, cy, cz);
-      const bool big = is_big(i);
-      const int rx = big ? int(std::ceil((p.radius[i] + r_cell + st_.skin_m) / csx)) : 1;
-      const int ry = big ? int(std::ceil((p.radius[i] + r_cell + st_.skin_m) / csy)) : 1;
-      const int rz = big ? int(std::ceil((p.radius[i] + r_cell + st_.skin_m) / cs)) : 1;
+      const int ri_rank = rank(i);
+      const bool big = ri_rank > 0;  // searches a block sized for its reach
+      const double reach_m = p.radius[i] + (ri_rank == 2 ? r_max : r_cell) + st_.skin_m;
+      const int rx = big ? int(std::ceil(reach_m / csx)) : 1;
+      const int ry = big ? int(std::ceil(reach_m / csy)) : 1;
+      const int rz = big ? int(std::ceil(reach_m / cs)) : 1;
       const bool absx = 2 * rx + 1 >= nx, absy = 2 * ry + 1 >= ny;
       if (big) axis_offsets(rx, nx, oxb), axis_offsets(ry, ny, oyb);
       const auto& ox = big ? oxb : ox1;
@@ -435,12 +492,12 @@ void System::rebuild() {
             for (std::int32_t k = k0; k < k1; ++k) {
               const std::size_t j = std::size_t(cell_items[k]);
               if (j == i) continue;
-              // Ownership of a pair: an ordinary pair belongs to its lower index; a pair with a
-              // big particle belongs to the big one (to the lower index if both are big).
+              // The pair belongs to the higher rank, and to the lower index within a rank.
               if (big) {
-                if (j < i && is_big(j)) continue;
+                const int rj = rank(j);
+                if (rj > ri_rank || (rj == ri_rank && j < i)) continue;
               } else {
-                if (j < i || is_big(j)) continue;
+                if (j < i || rank(j) > 0) continue;
               }
               consider(out.data(), m, i, j);
             }
@@ -506,6 +563,7 @@ void System::compute_forces(PlaneForces* planes) {
   const std::size_t np = planes ? planes->fz_n.size() : 0;
   max_overlap_.assign(nt, 0.0);
   lid_part_.assign(nt, 0.0);
+  const std::int32_t* fslot = fast_.empty() ? nullptr : fast_slot_.data();
   if (planes) {
     std::fill(planes->fx_n.begin(), planes->fx_n.end(), 0.0);
     std::fill(planes->fz_n.begin(), planes->fz_n.end(), 0.0);
@@ -532,6 +590,7 @@ void System::compute_forces(PlaneForces* planes) {
     const std::size_t own = e - b;
     double mo = 0;
     for (std::size_t i = b; i < e; ++i) {
+      if (fslot && fslot[i] >= 0) continue;  // a sub-stepped particle's row: advance_fast()
       const double xi = p.x[i], yi = p.y[i], zi = p.z[i], ri = p.radius[i];
       const double imi = p.inv_mass[i];
       const Kinematics ki{p.vx[i], p.vy[i], p.vz[i], p.wx[i], p.wy[i], p.wz[i]};
@@ -565,19 +624,7 @@ void System::compute_forces(PlaneForces* planes) {
         } else {
           spill.push_back({std::int32_t(j), {-fxi, -fyi, -fzi, rj * cx, rj * cy, rj * cz}});
         }
-        if (np) {
-          const double zj = p.z[j];
-          const double zlo = std::min(zi, zj), zhi = std::max(zi, zj);
-          const double sgn = zi > zj ? 1.0 : -1.0;  // force on the upper particle
-          const long k0 = std::max(0L, long(std::ceil((zlo - planes->z0_m) / planes->dz_m)));
-          const long k1 =
-              std::min(long(np) - 1, long(std::floor((zhi - planes->z0_m) / planes->dz_m)));
-          for (long q = k0; q <= k1; ++q) {
-            const double zq = planes->z0_m + q * planes->dz_m;
-            if (zq <= zlo || zq >= zhi) continue;
-            pfx[q] += sgn * fxi, pfz[q] += sgn * fzi;
-          }
-        }
+        if (np) add_to_planes(*planes, pfx, pfz, zi, p.z[j], fxi, fzi);
       }
     }
     max_overlap_[t] = mo;
@@ -595,17 +642,21 @@ void System::compute_forces(PlaneForces* planes) {
   const double plane_top = lid.ref_z_m + lid.plane_offset_m;
   const double drag = st_.drag_tau_s > 0 ? 1.0 / st_.drag_tau_s : 0.0;
   for_ranges([&](int t, std::size_t b, std::size_t e) {
-    for (int u = 0; u < nt; ++u) {
-      if (u == t) continue;
-      for (const Spill& sp : spill_[u]) {
+    auto apply = [&](const std::vector<Spill>& spills) {
+      for (const Spill& sp : spills) {
         const std::size_t j = std::size_t(sp.j);
         if (j - b >= e - b) continue;
         p.fx[j] += sp.f[0], p.fy[j] += sp.f[1], p.fz[j] += sp.f[2];
         p.tx[j] += sp.f[3], p.ty[j] += sp.f[4], p.tz[j] += sp.f[5];
       }
+    };
+    for (int u = 0; u < nt; ++u) {
+      if (u != t) apply(spill_[u]);
     }
+    apply(fast_spill_);  // the sub-stepped particles' pairs, averaged over the step
     double lid_fz = 0;
     for (std::size_t i = b; i < e; ++i) {
+      if (fslot && fslot[i] >= 0) continue;  // its forces come from its last sub-step
       if (p.role[i] == Role::kTopWall) {
         lid_fz += p.fz[i];
         continue;
@@ -645,16 +696,23 @@ void System::step(PlaneForces* planes) {
     lid.vz_mps += h * lid_acc();
     lid.ref_z_m += dt * lid.vz_mps;
   }
+  const bool mts = !fast_.empty();
+  const std::int32_t* fslot = mts ? fast_slot_.data() : nullptr;
   // Kick, drift, and the rebuild test's measurements of where each particle went (see
-  // needs_rebuild), in one pass while the particle is in registers.
+  // needs_rebuild), in one pass while the particle is in registers. Sub-stepped particles move
+  // later, in advance_fast(), which needs the others' largest speed.
   const std::size_t nlay = layer_n_.size();
+  vmax_part_.assign(std::size_t(threads_), 0.0);
   for_ranges([&](int t, std::size_t b, std::size_t e) {
     auto& sum = layer_sum_[t];
     auto& dev = layer_dev_[t];
     sum.assign(nlay, 0.0), dev.assign(nlay, 0.0);
+    double v2max = 0;
     for (std::size_t i = b; i < e; ++i) {
       const double im = p.inv_mass[i];
-      if (im != 0) {
+      if (fslot && fslot[i] >= 0) {
+        // moved by advance_fast()
+      } else if (im != 0) {
         p.vx[i] += h * p.fx[i] * im, p.vy[i] += h * p.fy[i] * im, p.vz[i] += h * p.fz[i] * im;
         const double ii = p.inv_inertia[i];
         p.wx[i] += h * p.tx[i] * ii, p.wy[i] += h * p.ty[i] * ii, p.wz[i] += h * p.tz[i] * ii;
@@ -662,6 +720,9 @@ void System::step(PlaneForces* planes) {
       } else if (p.role[i] == Role::kTopWall && lid.enabled) {
         p.vx[i] = lid.vx_mps, p.vy[i] = 0, p.vz[i] = lid.vz_mps;
         p.x[i] += dt * lid.vx_mps, p.z[i] += dt * lid.vz_mps;
+      }
+      if (fslot) {
+        v2max = std::max(v2max, p.vx[i] * p.vx[i] + p.vy[i] * p.vy[i] + p.vz[i] * p.vz[i]);
       }
       const auto a = layer_[i];
       const double ux = min_image(p.x[i] - st_.ref_x[i], L);
@@ -671,12 +732,35 @@ void System::step(PlaneForces* planes) {
       const double dz = p.z[i] - st_.ref_z[i];
       dev[a] = std::max(dev[a], dx * dx + dy * dy + dz * dz);
     }
+    vmax_part_[std::size_t(t)] = v2max;
   });
-  if (needs_rebuild()) rebuild();
+  if (mts) {
+    fast_vmax_ = std::sqrt(*std::max_element(vmax_part_.begin(), vmax_part_.end()));
+    fast_planes_target_ = planes;
+    save_fast();
+    advance_fast();
+  }
+  if (needs_rebuild()) {
+    if (mts) {
+      // The sub-steps ran on a list that may not have held throughout: take them back, rebuild
+      // with the sub-stepped particles where they started, and run them again. The new list
+      // holds while a sub-stepped particle's own motion plus its partners' (dt v_max, which
+      // the partners make between the rebuild's positions and where the sub-steps see them)
+      // stays inside the skin; beyond that a particle crossed a skin within one step, which
+      // only a blow-up does.
+      restore_fast();
+      rebuild();
+      advance_fast();
+      if (fast_pairs_close(std::vector<double>(layer_n_.size(), 0.0))) diverged_ = true;
+    } else {
+      rebuild();
+    }
+  }
   if (law_.has_tangential())
     compute_forces<true>(planes);
   else
     compute_forces<false>(planes);
+  finish_fast(planes);
   if (lid.enabled) lid.vz_mps += h * lid_acc();
   for_ranges([&](int, std::size_t b, std::size_t e) {
     for (std::size_t i = b; i < e; ++i) {
@@ -685,12 +769,270 @@ void System::step(PlaneForces* planes) {
         if (p.role[i] == Role::kTopWall && lid.enabled) p.vz[i] = lid.vz_mps;
         continue;
       }
+      if (fslot && fslot[i] >= 0) continue;  // fully kicked by its sub-steps
       p.vx[i] += h * p.fx[i] * im, p.vy[i] += h * p.fy[i] * im, p.vz[i] += h * p.fz[i] * im;
       const double ii = p.inv_inertia[i];
       p.wx[i] += h * p.tx[i] * ii, p.wy[i] += h * p.ty[i] * ii, p.wz[i] += h * p.tz[i] * ii;
     }
   });
   ++st_.step;
+}
+
+// Multiple time stepping (r-RESPA in spirit, for one light particle in a heavy bed). Within a
+// step of dt every other particle drifts in a straight line (velocity Verlet), so it is known
+// at any time tau of the step: x(tau) = x(t + dt) - (dt - tau) v. A sub-stepped particle takes
+// n velocity-Verlet sub-steps of h = dt/n against those positions, its contacts' springs and
+// history advancing by h. Its partners receive the sub-steps' forces averaged over the step as
+// part of their force at t + dt: the impulse they get equals the one it got, so momentum is
+// kept (up to the half-step stagger of velocity Verlet), and they never see its fast
+// oscillation, which only a small step resolves.
+void System::find_fast() {
+  const auto& p = st_.p;
+  fast_.clear();
+  fast_slot_.clear();
+  if (substeps_ <= 1) return;
+  fast_slot_.assign(p.size(), -1);
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    if (p.role[i] != Role::kIntruder || p.inv_mass[i] == 0) continue;
+    fast_slot_[i] = std::int32_t(fast_.size());
+    fast_.push_back(std::int32_t(i));
+  }
+  if (fast_.empty()) fast_slot_.clear();
+  fast_reach_r_m_ = 0;  // the largest partner radius: how far their pairs reach
+  for (double r : p.radius) fast_reach_r_m_ = std::max(fast_reach_r_m_, r);
+  // Their force at the latest sub-step is kept in the particle arrays between steps.
+  fast_f_.resize(fast_.size());
+  for (std::size_t a = 0; a < fast_.size(); ++a) {
+    const auto i = std::size_t(fast_[a]);
+    fast_f_[a] = {p.fx[i], p.fy[i], p.fz[i], p.tx[i], p.ty[i], p.tz[i]};
+  }
+  fast_dev_.assign(fast_.size(), 0.0);
+}
+
+void System::save_fast() {
+  const auto& p = st_.p;
+  const auto& nl = st_.list;
+  auto& kin = fast_saved_.kin;
+  auto& hist = fast_saved_.hist;
+  kin.clear(), hist.clear();
+  for (const auto i : fast_) {
+    for (const auto* v : {&p.x, &p.y, &p.z, &p.vx, &p.vy, &p.vz, &p.wx, &p.wy, &p.wz, &p.fx, &p.fy,
+                          &p.fz, &p.tx, &p.ty, &p.tz})
+      kin.push_back((*v)[std::size_t(i)]);
+    for (auto k = nl.start[i]; k < nl.start[i + 1] && !nl.hx.empty(); ++k)
+      hist.insert(hist.end(), {nl.hx[k], nl.hy[k], nl.hz[k]});
+  }
+}
+
+void System::restore_fast() {
+  auto& p = st_.p;
+  auto& nl = st_.list;
+  std::size_t q = 0, r = 0;
+  for (const auto i : fast_) {
+    for (auto* v : {&p.x, &p.y, &p.z, &p.vx, &p.vy, &p.vz, &p.wx, &p.wy, &p.wz, &p.fx, &p.fy, &p.fz,
+                    &p.tx, &p.ty, &p.tz})
+      (*v)[std::size_t(i)] = fast_saved_.kin[q++];
+    for (auto k = nl.start[i]; k < nl.start[i + 1] && !nl.hx.empty(); ++k) {
+      nl.hx[k] = fast_saved_.hist[r++], nl.hy[k] = fast_saved_.hist[r++];
+      nl.hz[k] = fast_saved_.hist[r++];
+    }
+  }
+  for (std::size_t a = 0; a < fast_.size(); ++a) {
+    const auto i = std::size_t(fast_[a]);
+    fast_f_[a] = {p.fx[i], p.fy[i], p.fz[i], p.tx[i], p.ty[i], p.tz[i]};
+  }
+}
+
+void System::advance_fast() {
+  auto& p = st_.p;
+  const int n = substeps_;
+  const double h = dt_s_ / n, hh = 0.5 * h;
+  fast_raw_.clear();
+  fast_lid_fz_ = 0, fast_overlap_ = 0;
+  std::fill(fast_dev_.begin(), fast_dev_.end(), 0.0);
+  auto kick = [&] {
+    for (std::size_t a = 0; a < fast_.size(); ++a) {
+      const auto i = std::size_t(fast_[a]);
+      const auto& f = fast_f_[a];
+      const double im = p.inv_mass[i], ii = p.inv_inertia[i];
+      p.vx[i] += hh * f[0] * im, p.vy[i] += hh * f[1] * im, p.vz[i] += hh * f[2] * im;
+      p.wx[i] += hh * f[3] * ii, p.wy[i] += hh * f[4] * ii, p.wz[i] += hh * f[5] * ii;
+    }
+  };
+  for (int s = 1; s <= n; ++s) {
+    kick();
+    for (std::size_t a = 0; a < fast_.size(); ++a) {
+      const auto i = std::size_t(fast_[a]);
+      p.x[i] += h * p.vx[i], p.y[i] += h * p.vy[i], p.z[i] += h * p.vz[i];
+      // Where the forces are evaluated is where the list must hold.
+      const double dx = min_image(p.x[i] - st_.ref_x[i], length_m_) - layer_pred_[layer_[i]];
+      const double dy = min_image(p.y[i] - st_.ref_y[i], width_m_);
+      const double dz = p.z[i] - st_.ref_z[i];
+      fast_dev_[a] = std::max(fast_dev_[a], dx * dx + dy * dy + dz * dz);
+    }
+    if (law_.has_tangential())
+      fast_forces<true>(s * h, h, 1.0 / n, s == n);
+    else
+      fast_forces<false>(s * h, h, 1.0 / n, s == n);
+    kick();
+  }
+  // The partners' force at the end of the step. The step's average a_n is centred half a step
+  // early: given as it is, the partners would answer the intruder half a step late, an error of
+  // first order in dt (measured: 10 % in the restitution of a 2.5-step collision). Extrapolated,
+  // 3/2 a_n - 1/2 a_(n-1) is the force at the step's end to second order, and over a whole
+  // contact its sum is still the sum of the a_n: the partners' impulse is the intruder's.
+  aggregate_fast();
+  fast_spill_.clear();
+  const auto& pj = st_.mts_partner;
+  const auto& pf = st_.mts_force;
+  std::size_t q = 0;
+  auto take_prev = [&](std::int32_t j) {  // -1/2 a_(n-1) of partners up to j
+    for (; q < pj.size() && pj[q] <= j; ++q) {
+      if (pj[q] == j) break;
+      Spill sp{pj[q], {}};
+      for (int c = 0; c < 6; ++c) sp.f[c] = -0.5 * pf[6 * q + std::size_t(c)];
+      fast_spill_.push_back(sp);
+    }
+  };
+  for (const Spill& a : fast_avg_) {
+    take_prev(a.j);
+    Spill sp{a.j, {}};
+    const bool both = q < pj.size() && pj[q] == a.j;
+    for (int c = 0; c < 6; ++c)
+      sp.f[c] = 1.5 * a.f[c] - (both ? 0.5 * pf[6 * q + std::size_t(c)] : 0.0);
+    if (both) ++q;
+    fast_spill_.push_back(sp);
+  }
+  take_prev(std::numeric_limits<std::int32_t>::max());
+}
+
+// fast_raw_ summed per partner, in partner order (a fixed order: the same bits every run).
+void System::aggregate_fast() {
+  std::stable_sort(fast_raw_.begin(), fast_raw_.end(),
+                   [](const Spill& a, const Spill& b) { return a.j < b.j; });
+  fast_avg_.clear();
+  for (const Spill& r : fast_raw_) {
+    if (fast_avg_.empty() || fast_avg_.back().j != r.j) {
+      fast_avg_.push_back(r);
+    } else {
+      for (int c = 0; c < 6; ++c) fast_avg_.back().f[c] += r.f[c];
+    }
+  }
+}
+
+template <bool kTangential>
+void System::fast_forces(double tau_s, double h_s, double weight, bool last) {
+  auto& p = st_.p;
+  auto& nl = st_.list;
+  const auto& lid = st_.lid;
+  const double back = dt_s_ - tau_s;  // how far the others are to be taken back along their path
+  const double kn = law_.kn_npm, gn = law_.gamma_n;
+  const bool pem = law_.per_effective_mass;
+  const double plane_top = lid.ref_z_m - back * lid.vz_mps + lid.plane_offset_m;
+  const double drag = st_.drag_tau_s > 0 ? 1.0 / st_.drag_tau_s : 0.0;
+  PlaneForces* planes = last ? fast_planes_target_ : nullptr;
+  const std::size_t np = planes ? planes->fz_n.size() : 0;
+  if (planes) fast_planes_.assign(2 * np, 0.0);
+  for (auto& f : fast_f_) f.fill(0.0);
+  for (std::size_t a = 0; a < fast_.size(); ++a) {
+    const auto i = std::size_t(fast_[a]);
+    auto& fi = fast_f_[a];
+    const double xi = p.x[i], yi = p.y[i], zi = p.z[i], ri = p.radius[i];
+    const double m = p.mass[i], c_body = pem ? gn * m : gn;
+    fi[2] -= m * gravity_;
+    if (drag > 0)
+      fi[0] -= m * drag * p.vx[i], fi[1] -= m * drag * p.vy[i], fi[2] -= m * drag * p.vz[i];
+    if (bottom_plane_ && zi < ri) fi[2] += normal_force_n(ri - zi, p.vz[i], kn, c_body);
+    if (lid.enabled && zi + ri > plane_top) {
+      const double f = normal_force_n(zi + ri - plane_top, -(p.vz[i] - lid.vz_mps), kn, c_body);
+      fi[2] -= f;
+      fast_lid_fz_ += weight * f;
+    }
+    const Kinematics ki{p.vx[i], p.vy[i], p.vz[i], p.wx[i], p.wy[i], p.wz[i]};
+    for (auto k = nl.start[i]; k < nl.start[i + 1]; ++k) {
+      const std::size_t j = std::size_t(nl.partner[k]);
+      const std::int32_t sj = fast_slot_[j];
+      const double bj = sj >= 0 ? 0.0 : back;  // another sub-stepped particle is where it is
+      const double dx = min_image(xi - (p.x[j] - bj * p.vx[j]), length_m_);
+      const double dy = min_image(yi - (p.y[j] - bj * p.vy[j]), width_m_);
+      const double zj = p.z[j] - bj * p.vz[j];
+      const double dz = zi - zj;
+      const double rj = p.radius[j], rsum = ri + rj;
+      const double r2 = dx * dx + dy * dy + dz * dz;
+      if (r2 >= rsum * rsum) {
+        if constexpr (kTangential) nl.hx[k] = nl.hy[k] = nl.hz[k] = 0;
+        continue;
+      }
+      fast_overlap_ = std::max(fast_overlap_, (rsum - std::sqrt(r2)) / (2 * std::min(ri, rj)));
+      const double m_eff = 1.0 / (p.inv_mass[i] + p.inv_mass[j]);
+      const Kinematics kj{p.vx[j], p.vy[j], p.vz[j], p.wx[j], p.wy[j], p.wz[j]};
+      double f[3], c[3];
+      double *hx = nullptr, *hy = nullptr, *hz = nullptr;
+      if constexpr (kTangential) hx = &nl.hx[k], hy = &nl.hy[k], hz = &nl.hz[k];
+      contact_force<kTangential>(dx, dy, dz, r2, ri, rj, m_eff, ki, kj, law_, h_s, hx, hy, hz, f,
+                                 c);
+      fi[0] += f[0], fi[1] += f[1], fi[2] += f[2];
+      fi[3] += ri * c[0], fi[4] += ri * c[1], fi[5] += ri * c[2];
+      if (sj >= 0) {
+        auto& fj = fast_f_[std::size_t(sj)];
+        fj[0] -= f[0], fj[1] -= f[1], fj[2] -= f[2];
+        fj[3] += rj * c[0], fj[4] += rj * c[1], fj[5] += rj * c[2];
+      } else {
+        fast_raw_.push_back({std::int32_t(j),
+                             {-weight * f[0], -weight * f[1], -weight * f[2], weight * rj * c[0],
+                              weight * rj * c[1], weight * rj * c[2]}});
+      }
+      if (np)
+        add_to_planes(*planes, fast_planes_.data(), fast_planes_.data() + np, zi, zj, f[0], f[2]);
+    }
+  }
+}
+
+// After compute_forces(): the sub-stepped particles' own forces (from their last sub-step) go
+// back into the arrays, and their share of the lid force, plane sums and overlap is added.
+void System::finish_fast(PlaneForces* planes) {
+  if (fast_.empty()) return;
+  auto& p = st_.p;
+  for (std::size_t a = 0; a < fast_.size(); ++a) {
+    const auto i = std::size_t(fast_[a]);
+    const auto& f = fast_f_[a];
+    p.fx[i] = f[0], p.fy[i] = f[1], p.fz[i] = f[2], p.tx[i] = f[3], p.ty[i] = f[4], p.tz[i] = f[5];
+  }
+  st_.lid.fz_n += fast_lid_fz_;
+  stats_.max_overlap_frac = std::max(stats_.max_overlap_frac, fast_overlap_);
+  st_.mts_partner.clear(), st_.mts_force.clear();
+  for (const Spill& a : fast_avg_) {
+    st_.mts_partner.push_back(a.j);
+    st_.mts_force.insert(st_.mts_force.end(), a.f, a.f + 6);
+  }
+  if (planes && fast_planes_.size() == 2 * planes->fz_n.size()) {
+    const std::size_t np = planes->fz_n.size();
+    for (std::size_t k = 0; k < np; ++k)
+      planes->fx_n[k] += fast_planes_[k], planes->fz_n[k] += fast_planes_[np + k];
+  }
+  fast_planes_.clear();
+}
+
+// Whether a sub-stepped particle's pairs may have closed the skin at one of its sub-steps: its
+// own largest deviation, its partners' at the end of the step (md) plus the way they travelled
+// during it (dt v_max), and the layers' difference in reference drift.
+bool System::fast_pairs_close(const std::vector<double>& md) const {
+  const int ng = int(layer_n_.size()) - 1;
+  for (std::size_t a = 0; a < fast_.size(); ++a) {
+    const auto i = std::size_t(fast_[a]);
+    const int la = layer_[i];
+    const double own = std::sqrt(fast_dev_[a]) + dt_s_ * fast_vmax_;
+    const int reach =
+        int(std::ceil((st_.p.radius[i] + fast_reach_r_m_ + st_.skin_m) / layer_dz_m_));
+    auto closes = [&](int b) {
+      return own + md[b] + std::abs(layer_pred_[la] - layer_pred_[b]) >= st_.skin_m;
+    };
+    for (int b = std::max(0, la - reach); b <= std::min(ng - 1, la + reach); ++b) {
+      if (closes(b)) return true;
+    }
+    if (lid_lo_ <= la + reach && la - reach <= lid_hi_ && closes(ng)) return true;
+  }
+  return false;
 }
 
 double System::kinetic_energy() const {

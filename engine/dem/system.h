@@ -13,6 +13,7 @@
 // the particles that depends only on the list, per-thread buffers reduced in thread order).
 #pragma once
 
+#include <array>
 #include <cstdint>
 #include <vector>
 
@@ -72,6 +73,10 @@ struct SystemState {
   // Each rebuild-test layer's mean streamwise drift since the rebuild at the last step, and its
   // change over that step: the next step's test extrapolates from them (see needs_rebuild).
   std::vector<double> drift_u_m, drift_du_m;
+  // Multiple time stepping: the force each partner of a sub-stepped particle got from it,
+  // averaged over the last step (mts_force: fx fy fz tx ty tz per entry of mts_partner, sorted).
+  std::vector<std::int32_t> mts_partner;
+  std::vector<double> mts_force;
   Lid lid;
   double drag_tau_s = 0;
   long long step = 0;
@@ -106,6 +111,12 @@ class System {
   // Verlet skin; the list is rebuilt before any pair can have closed it (see needs_rebuild). Set
   // before initialise().
   void set_skin(double skin_m) { st_.skin_m = skin_m; }
+  // Multiple time stepping: particles of role kIntruder, with all their contacts, take n
+  // velocity-Verlet sub-steps of dt/n per step while the rest take one step of dt. For one light
+  // intruder whose contacts alone would set dt (the S cases), the whole cell then runs at the
+  // bulk's dt. Set before initialise(); 1 turns it off.
+  void set_intruder_substeps(int n) { substeps_ = n < 1 ? 1 : n; }
+  int intruder_substeps() const { return substeps_; }
   // Reorder the particles by neighbour cell at every rebuild (a shear cell's choice: indices
   // then change over a run, so a caller holding particle indices must look them up again).
   void set_reorder(bool on) { reorder_ = on; }
@@ -144,6 +155,15 @@ class System {
   void permute(const std::vector<std::int32_t>& perm);
   template <bool kTangential>
   void compute_forces(PlaneForces* planes);
+  void find_fast();
+  void save_fast();
+  void restore_fast();
+  template <bool kTangential>
+  void fast_forces(double tau_s, double h_s, double weight, bool last);
+  void advance_fast();
+  void aggregate_fast();
+  void finish_fast(PlaneForces* planes);
+  bool fast_pairs_close(const std::vector<double>& md) const;
   // Runs f(thread, begin, end) over the balanced particle ranges (bounds_), one per thread.
   template <class F>
   void for_ranges(F&& f);
@@ -172,6 +192,23 @@ class System {
   std::vector<std::vector<double>> plane_buf_;    // per thread: fx then fz of each plane
   std::vector<double> max_overlap_, lid_part_;    // per thread
   std::vector<std::vector<double>> permute_tmp_;  // per thread, reused at every rebuild
+  // Sub-stepped particles (multiple time stepping), in index order; derived from the roles.
+  int substeps_ = 1;
+  std::vector<std::int32_t> fast_;
+  std::vector<std::int32_t> fast_slot_;        // per particle: its place in fast_, or -1
+  std::vector<std::array<double, 6>> fast_f_;  // force and torque at the latest sub-step
+  std::vector<double> fast_dev_;               // largest squared deviation over the sub-steps
+  std::vector<Spill> fast_raw_;                // each sub-step's force on a partner, weighted 1/n
+  std::vector<Spill> fast_avg_;                // those summed per partner: this step's average
+  std::vector<Spill> fast_spill_;              // what the partners get at the end of the step
+  std::vector<double> fast_planes_;            // fx then fz per plane at the end of the step
+  PlaneForces* fast_planes_target_ = nullptr;
+  double fast_lid_fz_ = 0, fast_overlap_ = 0, fast_vmax_ = 0, fast_reach_r_m_ = 0;
+  std::vector<double> vmax_part_;  // per thread: the largest squared speed of the others
+  struct FastSaved {
+    std::vector<double> kin;   // x y z vx vy vz wx wy wz fx fy fz tx ty tz per fast particle
+    std::vector<double> hist;  // hx hy hz of their list rows
+  } fast_saved_;
   // Horizontal layers of the rebuild test, by each particle's position at the last rebuild
   // (derived from the state, so restore() recomputes them). big_ lists the particles larger
   // than the cells are sized for, with the number of layers their pairs may span.

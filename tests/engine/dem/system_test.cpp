@@ -242,3 +242,79 @@ TEST(Determinism, SameStateSameThreadsSameBits) {
 
 }  // namespace
 }  // namespace segscale::dem
+
+namespace segscale::dem {
+namespace {
+
+// Multiple time stepping. A light intruder (0.75 mm) meets a bulk grain (1.5 mm, 8x heavier)
+// head on, springs undamped, at the paper's dt = 1e-6 s: the collision lasts t_c = 2.45 steps,
+// which a single-rate run samples too coarsely (e = 1.23 for the exact 1). With the intruder and
+// its contact on 4 sub-steps, the grain still moving on the coarse step (it gets the intruder's
+// force averaged over each step and extrapolated to the step's end), e is within 3 % of 1, and
+// closer than single rate at the dt the stability check would pick for the pair (6.9e-7 s:
+// e = 1.11). The momentum the pair leaves with is the momentum it came with: the grain's
+// impulse is the intruder's, exactly (rounding only).
+struct SmallHit {
+  double restitution, momentum_error;
+};
+SmallHit small_hit(int substeps, double dt) {
+  const double di = 0.75e-3, dj = 1.5e-3, v = 0.5;
+  Particles p;
+  p.add(0.02, 0.025, 0.025, di / 2, kRho, Role::kIntruder, 0);
+  p.add(0.02 + (di + dj) / 2 + v * dt, 0.025, 0.025, dj / 2, kRho, Role::kBulk, 0);
+  p.vx[0] = v;
+  System s(p, kBox, kBox, law(0, false), dt, 0, false);
+  s.set_intruder_substeps(substeps);
+  s.initialise();
+  const double p0 = p.mass[0] * v;
+  for (int k = 0; k < int(2e-4 / dt); ++k) s.step();  // long apart again
+  const auto& q = s.particles();
+  EXPECT_GT(q.x[1] - q.x[0], (di + dj) / 2);
+  return {(q.vx[1] - q.vx[0]) / v, (q.mass[0] * q.vx[0] + q.mass[1] * q.vx[1] - p0) / p0};
+}
+
+TEST(MultipleTimeStepping, LightIntruderCollisionIsElasticAndKeepsMomentum) {
+  const auto coarse = small_hit(1, 1e-6), mts = small_hit(4, 1e-6);
+  const auto auto_dt = small_hit(1, 6.9e-7), fine = small_hit(1, 1.25e-7);
+  EXPECT_NEAR(fine.restitution, 1.0, 5e-3);  // 20 steps per collision: the reference
+  EXPECT_NEAR(mts.restitution, 1.0, 3e-2);
+  EXPECT_LT(std::abs(mts.restitution - 1), std::abs(auto_dt.restitution - 1));
+  EXPECT_LT(std::abs(mts.restitution - 1), std::abs(coarse.restitution - 1));
+  EXPECT_LT(std::abs(mts.momentum_error), 1e-12);
+  // Converges with the coarse step: at dt = 2.5e-7 s (8 sub-steps) within 0.5 %.
+  EXPECT_NEAR(small_hit(8, 2.5e-7).restitution, 1.0, 5e-3);
+}
+
+// The same light intruder hitting a frozen wall particle with spin, friction never saturating:
+// its tangential oscillator has omega_t dt = 2.3 at dt = 1e-6 s, past the explicit limit of 2,
+// so one step per dt is unstable; on 16 sub-steps it follows the closed form of the sticking
+// impact (see StickingFollowsTheTangentialOscillator) as a fine single-rate run does.
+TEST(MultipleTimeStepping, StickingImpactBeyondTheSingleRateLimit) {
+  const double d = 0.75e-3, r = d / 2, vn = 0.2, vt = 0.05, dt = 1e-6;
+  auto run = [&](int substeps) {
+    Particles p;
+    p.add(0.025, 0.025, 0.010, 0.75e-3, kRho, Role::kBottomWall, 0);
+    p.add(0.025, 0.025, 0.010 + 0.75e-3 + r + vn * dt, r, kRho, Role::kIntruder, 0);
+    p.vz[1] = -vn;
+    p.wy[1] = -vt / r;
+    ContactLaw l = law(0, false, 1e6);
+    System s(p, kBox, kBox, l, dt, 0, false);
+    s.set_intruder_substeps(substeps);
+    s.initialise();
+    for (int k = 0; k < 400; ++k) s.step();
+    const auto& q = s.particles();
+    return std::pair{(q.vx[1] - r * q.wy[1]) / vt, q.vz[1] / vn};
+  };
+  const auto [vc_single, vn_single] = run(1);
+  const auto [vc, rebound] = run(16);
+  // Tolerances as in the single-rate sticking test (3e-3 from the normal's tilt); the
+  // rebound is elastic to 1e-2 with 16 sub-steps of a 4-step-long collision.
+  EXPECT_NEAR(vc, std::cos(std::numbers::pi * std::sqrt(3.5)), 5e-3);
+  EXPECT_NEAR(rebound, 1.0, 1e-2);
+  // One step per dt does not integrate it: far off, or blown up.
+  EXPECT_FALSE(std::abs(vc_single - vc) < 0.05 && std::abs(vn_single - 1.0) < 0.05)
+      << vc_single << " " << vn_single;
+}
+
+}  // namespace
+}  // namespace segscale::dem
