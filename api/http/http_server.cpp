@@ -385,11 +385,25 @@ Status serve(const ServeConfig& cfg) {
                 "overrides", problems_json(parsed.status()));
         return false;
       }
+      // A case the stability check refuses at its dt (a small intruder's contacts) first
+      // sub-steps its intruder, which keeps the bulk at the preset's dt; failing that, the
+      // whole cell takes the dt the check recommends.
       if (!analyse_stability(std::get<DemScene>(parsed.value())).runnable) {
-        sc["overrides"]["dt_s"] = "auto";
-        parsed = parse_scene(sc);
-        if (seed == 1)
-          notes.push_back(preset + " runs with dt_s: auto (the stability check refuses its dt)");
+        json sub = sc;
+        sub["overrides"]["intruder_substeps"] = "auto";
+        auto with_sub = parse_scene(sub);
+        if (with_sub.is_ok() && analyse_stability(std::get<DemScene>(with_sub.value())).runnable) {
+          parsed = std::move(with_sub);
+          if (seed == 1)
+            notes.push_back(preset +
+                            " runs with intruder_substeps: auto (its intruder's contacts are "
+                            "refused at the preset's dt; the bulk keeps it)");
+        } else {
+          sc["overrides"]["dt_s"] = "auto";
+          parsed = parse_scene(sc);
+          if (seed == 1)
+            notes.push_back(preset + " runs with dt_s: auto (the stability check refuses its dt)");
+        }
       }
       dem_jobs.emplace_back(preset + "/" + std::to_string(seed), to_json(parsed.value()));
       return true;

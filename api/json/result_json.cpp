@@ -88,6 +88,7 @@ json dem_summary_json(const server::DemJobResult& r) {
         {"particles", r.particles},
         {"particle_steps_per_s", r.shear_wall_s > 0 ? psteps / r.shear_wall_s : 0.0},
         {"dt_s", r.scene.dt_s},
+        {"intruder_substeps", r.scene.intruder == Intruder::kNone ? 1 : r.scene.intruder_substeps},
         {"settle_s", r.raw.settle_s},
         {"settle_mean_speed_mps", r.raw.settle_mean_speed_mps},
         {"neighbor_rebuilds", r.raw.rebuilds}}},

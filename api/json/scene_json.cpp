@@ -45,7 +45,8 @@ constexpr DemDouble kDemDoubles[] = {
 };
 
 constexpr const char* kDemSpecial[] = {
-    "seed", "intruder", "small_fraction", "intruder_start_z_frac", "damping", "dt_s"};
+    "seed",    "intruder", "small_fraction",   "intruder_start_z_frac",
+    "damping", "dt_s",     "intruder_substeps"};
 
 struct ContinuumDouble {
   const char* name;
@@ -188,6 +189,27 @@ DemScene read_dem(const json& m, const std::map<std::string, std::string>& path_
     }
   }
   const bool mixture = s.intruder == Intruder::kNone;
+  if (auto it = m.find("intruder_substeps"); it != m.end()) {
+    if (mixture) {
+      problems.push_back({path("intruder_substeps"), shown(*it), "absent when intruder is none",
+                          path("intruder_substeps") +
+                              " sub-steps the intruder's contacts; a mixture has no intruder"});
+    } else if (it->is_string()) {
+      if (shape.one_of(*it, path("intruder_substeps"), {"auto"})) s.intruder_substeps_auto = true;
+    } else if (!it->is_number_integer()) {
+      problems.push_back({path("intruder_substeps"), shown(*it),
+                          "an integer 1.." + std::to_string(kMaxIntruderSubsteps) + " or \"auto\"",
+                          path("intruder_substeps") + " must be a whole number of sub-steps"});
+    } else if (const auto v = it->get<long long>(); v < 1 || v > kMaxIntruderSubsteps) {
+      problems.push_back({path("intruder_substeps"), shown(*it),
+                          "1.." + std::to_string(kMaxIntruderSubsteps) + " or \"auto\"",
+                          path("intruder_substeps") + " = " + shown(*it) + " is outside 1.." +
+                              std::to_string(kMaxIntruderSubsteps)});
+    } else {
+      s.intruder_substeps_auto = false;
+      s.intruder_substeps = int(v);
+    }
+  }
   if (auto it = m.find("small_fraction"); it != m.end()) {
     if (!mixture) {
       problems.push_back({path("small_fraction"), shown(*it), "absent when intruder is set",
@@ -291,6 +313,7 @@ Result<Scene> parse_dem(const json& j) {
   if (user.contains("intruder") && user["intruder"].is_string()) {
     const bool to_mixture = user["intruder"] == "none";
     if (to_mixture && !user.contains("intruder_start_z_frac")) base.erase("intruder_start_z_frac");
+    if (to_mixture && !user.contains("intruder_substeps")) base.erase("intruder_substeps");
     if (!to_mixture && !user.contains("small_fraction")) base.erase("small_fraction");
     if (!to_mixture && !user.contains("intruder_start_z_frac") &&
         user["intruder"] != base["intruder"]) {
@@ -493,6 +516,7 @@ json to_json(const DemScene& s) {
     j["small_fraction"] = s.small_fraction;
   } else {
     j["intruder_start_z_frac"] = s.intruder_start_z_frac;
+    j["intruder_substeps"] = s.intruder_substeps_auto ? json("auto") : json(s.intruder_substeps);
   }
   j["damping"] = damping_name(s.damping);
   j["dt_s"] = s.dt_auto ? json("auto") : json(s.dt_s);
@@ -544,6 +568,7 @@ json to_json(const StabilityReport& r) {
         {"zeta_t", optional_number(c.zeta_t)},
         {"stability_tangential", optional_number(c.stability_tangential)},
         {"dt_max_s", c.dt_max_s},
+        {"step_s", c.step_s},
     });
   }
   return {
@@ -551,6 +576,8 @@ json to_json(const StabilityReport& r) {
       {"dt_s", r.dt_s},
       {"dt_auto", r.dt_auto},
       {"dt_recommended_s", r.dt_recommended_s},
+      {"intruder_substeps", r.intruder_substeps},
+      {"intruder_substeps_auto", r.intruder_substeps_auto},
       {"damping", r.damping},
       {"criterion",
        {{"max_stability_number", kMaxStabilityNumber},

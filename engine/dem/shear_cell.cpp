@@ -174,6 +174,7 @@ ShearCell::ShearCell(const DemScene& scene, int threads)
   threads_ = threads;
   sys_.set_threads(threads);
   sys_.set_reorder(!std::getenv("SEGDBG_NOREORDER"));
+  sys_.set_intruder_substeps(scene_.intruder_substeps);  // a restored run needs it too
   // Skin: about 40 steps of lid travel between rebuilds, within a tenth to a half of the
   // smallest diameter (short lists for the paper's dt, few rebuilds for a large quick dt).
   const double d_min = scene_.smallest_diameter_m();
@@ -337,6 +338,7 @@ void ShearCell::insert_intruder() {
   sys_.set_threads(threads_);
   sys_.set_reorder(true);
   sys_.set_skin(skin);
+  sys_.set_intruder_substeps(scene_.intruder_substeps);
   sys_.set_lid(lid);
   sys_.set_drag(scene_.settle_s > 0 ? scene_.settle_s / 10 : 0);
   sys_.initialise();

@@ -91,6 +91,10 @@ std::vector<Problem> validate(const DemScene& s) {
   c.non_negative("p0_pa", s.p0_pa, 1e8, "Pa");
   c.non_negative("gravity_mps2", s.gravity_mps2, 1000, "m/s^2");
   if (!s.dt_auto) c.positive("dt_s", s.dt_s, 1e-2, "s");
+  if (!s.intruder_substeps_auto) {
+    c.check("intruder_substeps", s.intruder_substeps, 1, Bound::kClosed, kMaxIntruderSubsteps,
+            Bound::kClosed);
+  }
   c.positive("duration_s", s.duration_s, 1e5, "s");
   c.non_negative("settle_s", s.settle_s, 1e5, "s");
   c.positive("sample_every_s", s.sample_every_s, inf, "s");

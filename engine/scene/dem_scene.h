@@ -59,6 +59,12 @@ struct DemScene {
   // Time stepping and recording.
   bool dt_auto = false;  // "auto": use the stability report's recommended dt
   double dt_s = 1e-6;
+  // Multiple time stepping (intruder scenes): the intruder and its contacts take
+  // intruder_substeps steps of dt_s / intruder_substeps per step; "auto" picks the fewest that
+  // make the intruder's contacts stable at dt_s, so that a light intruder does not set the
+  // whole cell's dt.
+  int intruder_substeps = 1;
+  bool intruder_substeps_auto = false;
   double duration_s = 10;  // sheared, measured phase
   double settle_s = 0.5;   // preparation before shear (not measured)
   double sample_every_s = 0.01;
@@ -79,6 +85,8 @@ struct DemScene {
 // Upper bound on the particle count a scene may ask for; beyond it a request is refused rather
 // than left to exhaust memory.
 inline constexpr std::int64_t kMaxParticles = 5'000'000;
+// Beyond this many sub-steps the intruder's contacts cost more than the bulk saves.
+inline constexpr int kMaxIntruderSubsteps = 64;
 
 // Every range and cross-field problem of the scene. Empty means valid (stability is separate).
 std::vector<Problem> validate(const DemScene& scene);

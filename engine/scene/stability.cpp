@@ -47,7 +47,7 @@ std::vector<ContactClass> contact_classes(const DemScene& s) {
       if (c.diameter1_m == d1 && c.diameter2_m == d2) return;  // p = 0 collapses extremes
     }
     std::string pair = n1 + " " + mm(d1) + " - " + (d2 > 0 ? n2 + " " + mm(d2) : n2);
-    out.push_back({pair, d1, d2});
+    out.push_back({pair, d1, d2, n1 == "intruder"});
   };
   if (s.intruder != Intruder::kNone) {
     const double db = s.bulk_diameter_m(), di = s.intruder_diameter_m();
@@ -112,34 +112,60 @@ StabilityReport analyse_stability(const DemScene& s) {
   StabilityReport r;
   r.dt_auto = s.dt_auto;
   r.damping = damping_name(s.damping);
+  r.intruder_substeps_auto = s.intruder_substeps_auto;
   const auto classes = contact_classes(s);
-  double dt_max = INFINITY;
-  for (const auto& cls : classes) dt_max = std::min(dt_max, contact_figures(cls, s, 1.0).dt_max_s);
-  r.dt_recommended_s = round_down_2sig(dt_max);
-  r.dt_s = s.dt_auto ? r.dt_recommended_s : s.dt_s;
+  // The bulk's classes bound dt; the intruder's bound dt / substeps.
+  double dt_bulk = INFINITY, dt_intruder = INFINITY;
+  for (const auto& cls : classes) {
+    (cls.intruder ? dt_intruder : dt_bulk) =
+        std::min(cls.intruder ? dt_intruder : dt_bulk, contact_figures(cls, s, 1.0).dt_max_s);
+  }
+  const bool sub = s.intruder != Intruder::kNone;
+  if (sub && s.intruder_substeps_auto) {
+    r.dt_recommended_s = round_down_2sig(dt_bulk);
+    r.dt_s = s.dt_auto ? r.dt_recommended_s : s.dt_s;
+    const double need = std::isfinite(dt_intruder) ? r.dt_s / dt_intruder : 1.0;
+    r.intruder_substeps = std::clamp(int(std::ceil(need * (1 - 1e-12))), 1, kMaxIntruderSubsteps);
+  } else {
+    r.intruder_substeps = sub ? s.intruder_substeps : 1;
+    r.dt_recommended_s = round_down_2sig(std::min(dt_bulk, r.intruder_substeps * dt_intruder));
+    r.dt_s = s.dt_auto ? r.dt_recommended_s : s.dt_s;
+  }
 
   for (const auto& cls : classes) {
-    auto f = contact_figures(cls, s, r.dt_s);
-    const std::string fix = "; dt <= " + fmt(f.dt_max_s) + " s would pass";
+    const int n = cls.intruder ? r.intruder_substeps : 1;
+    auto f = contact_figures(cls, s, r.dt_s / n);
+    f.step_s = r.dt_s / n;
+    const std::string at =
+        n > 1 ? "at its sub-step dt/" + std::to_string(n) + " = " + fmt(f.step_s) + " s"
+              : "at dt = " + fmt(r.dt_s) + " s";
+    std::string fix = "; dt <= " + fmt(f.dt_max_s * n) + " s would pass";
+    if (cls.intruder) {
+      const int k = int(std::ceil(r.dt_s / f.dt_max_s * (1 - 1e-12)));
+      if (k <= kMaxIntruderSubsteps)
+        fix += ", or intruder_substeps >= " + std::to_string(k) + " (or \"auto\")";
+    }
     if (f.stability_normal > kMaxStabilityNumber) {
-      r.problems.push_back("normal spring-dashpot of " + f.pair +
-                           " is not stably integrable at dt = " + fmt(r.dt_s) + " s: omega*dt = " +
-                           fmt(f.omega_dt) + ", dashpot c*dt/m = " + fmt(f.damping_dt_over_m) +
+      r.problems.push_back("normal spring-dashpot of " + f.pair + " is not stably integrable " +
+                           at + ": omega*dt = " + fmt(f.omega_dt) +
+                           ", dashpot c*dt/m = " + fmt(f.damping_dt_over_m) +
                            ", stability number " + fmt(f.stability_normal) + " > " +
                            fmt(kMaxStabilityNumber) + " (the explicit limit is 1)" + fix);
     }
     if (f.stability_tangential && *f.stability_tangential > kMaxStabilityNumber) {
-      r.problems.push_back("tangential spring of " + f.pair + " is not stably integrable at dt = " +
-                           fmt(r.dt_s) + " s: omega_t*dt = " + fmt(*f.omega_t_dt) +
-                           ", stability number " + fmt(*f.stability_tangential) + " > " +
-                           fmt(kMaxStabilityNumber) + " (the explicit limit is 1)" + fix);
+      r.problems.push_back("tangential spring of " + f.pair + " is not stably integrable " + at +
+                           ": omega_t*dt = " + fmt(*f.omega_t_dt) + ", stability number " +
+                           fmt(*f.stability_tangential) + " > " + fmt(kMaxStabilityNumber) +
+                           " (the explicit limit is 1)" + fix);
     }
     if (f.tc_over_dt < kMinStepsPerCollision) {
       r.problems.push_back("a collision of " + f.pair + " lasts t_c = " + fmt(f.tc_over_dt) +
-                           " steps, fewer than " + fmt(kMinStepsPerCollision) + fix);
+                           (n > 1 ? " sub-steps" : " steps") + ", fewer than " +
+                           fmt(kMinStepsPerCollision) + fix);
     } else if (f.tc_over_dt < kWellResolvedStepsPerCollision) {
       r.warnings.push_back("a collision of " + f.pair + " spans only " + fmt(f.tc_over_dt) +
-                           " steps (t_c/dt < " + fmt(kWellResolvedStepsPerCollision) +
+                           (n > 1 ? " sub-steps" : " steps") + " (t_c/dt < " +
+                           fmt(kWellResolvedStepsPerCollision) +
                            "): stable, but contact forces are sampled coarsely");
     }
     if (f.zeta >= 1) {
@@ -158,7 +184,9 @@ StabilityReport analyse_stability(const DemScene& s) {
 
 DemScene with_resolved_dt(const DemScene& s) {
   DemScene out = s;
-  if (s.dt_auto) out.dt_s = analyse_stability(s).dt_recommended_s;
+  const auto r = analyse_stability(s);
+  if (s.dt_auto) out.dt_s = r.dt_recommended_s;
+  if (s.intruder_substeps_auto) out.intruder_substeps = r.intruder_substeps;
   return out;
 }
 

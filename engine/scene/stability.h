@@ -33,6 +33,7 @@ struct ContactClass {
   std::string pair;
   double diameter1_m = 0;
   double diameter2_m = 0;  // 0 for a wall
+  bool intruder = false;   // a contact of the intruder: integrated with its sub-steps
 };
 
 struct ContactFigures {
@@ -50,6 +51,7 @@ struct ContactFigures {
   std::optional<double> zeta_t;
   std::optional<double> stability_tangential;
   double dt_max_s = 0;  // the largest dt this class accepts under the criterion
+  double step_s = 0;    // the step it is integrated with: dt, or dt / intruder_substeps
 };
 
 struct StabilityReport {
@@ -57,6 +59,8 @@ struct StabilityReport {
   double dt_s = 0;  // the dt the run would use (the recommended one when the scene says auto)
   double dt_recommended_s = 0;
   bool dt_auto = false;
+  int intruder_substeps = 1;  // resolved when the scene says auto
+  bool intruder_substeps_auto = false;
   std::string damping;
   std::vector<ContactFigures> contacts;
   std::vector<std::string> problems;
@@ -72,7 +76,8 @@ ContactFigures contact_figures(const ContactClass& cls, const DemScene& scene, d
 
 StabilityReport analyse_stability(const DemScene& scene);
 
-// The scene with dt_s set to the recommended value when it says auto (unchanged otherwise).
+// The scene with dt_s set to the recommended value when it says auto, and intruder_substeps
+// to the resolved count when it says auto (unchanged otherwise).
 DemScene with_resolved_dt(const DemScene& scene);
 
 }  // namespace segscale

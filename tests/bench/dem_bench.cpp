@@ -6,10 +6,13 @@
 // is then sheared with the preset's own contact law and dt for a warm-up before timing.
 //
 //   dem_bench [--preset L2] [--scale paper] [--threads 1,2] [--steps 2000] [--warmup 1000]
-//             [--reference-dir DIR] [--tile NX,NY] [--skin M]
+//             [--reference-dir DIR] [--tile NX,NY] [--skin M] [--substeps N|auto]
 // --tile replicates the prepared cell NX x NY times along the periodic x and y (a cell NX*NY
 // times the volume, prepared in the time of one): the cost-per-particle-step curve. The
 // replicas start with an empty contact history, which a throughput figure does not notice.
+// --substeps sub-steps the intruder (multiple time stepping) instead of lowering the whole
+// cell's dt where the stability check refuses the preset's dt. Each line also gives simulated
+// seconds per wall-clock second, the figure that compares runs at different dt.
 // Each run also reports the process's peak resident memory per particle.
 #include <sys/resource.h>
 
@@ -154,6 +157,7 @@ int main(int argc, char** argv) {
   long long steps = 2000, warmup = 1000;
   double skin_override = 0;  // m; 0: ShearCell's rule
   int tile_x = 1, tile_y = 1;
+  std::string substeps;
   for (int i = 1; i + 1 < argc; i += 2) {
     const std::string k = argv[i], v = argv[i + 1];
     if (k == "--preset")
@@ -170,6 +174,8 @@ int main(int argc, char** argv) {
       ref_dir = v;
     else if (k == "--skin")
       skin_override = std::atof(v.c_str());
+    else if (k == "--substeps")
+      substeps = v;
     else if (k == "--tile")
       std::sscanf(v.c_str(), "%d,%d", &tile_x, &tile_y);
     else {
@@ -183,6 +189,10 @@ int main(int argc, char** argv) {
     return 2;
   }
   DemScene scene = scene_r.value();
+  if (substeps == "auto")
+    scene.intruder_substeps_auto = true;
+  else if (!substeps.empty())
+    scene.intruder_substeps = std::atoi(substeps.c_str());
   scene.dt_auto = scene.dt_auto || !analyse_stability(scene).runnable;
   scene.duration_s = 1e3;  // never reached: the benchmark stops after its steps
   DemScene soft = scene;
@@ -209,11 +219,15 @@ int main(int argc, char** argv) {
   std::stringstream ts(threads_arg);
   for (std::string t; std::getline(ts, t, ',');) threads.push_back(std::atoi(t.c_str()));
 
-  std::printf("# %s/%s: %zu particles, dt = %.3g s, %lld warm-up + %lld timed steps\n",
-              preset.c_str(), scale.c_str(), state.system.p.size(),
-              dem::ShearCell(scene, 1).scene().dt_s, warmup, steps);
+  const DemScene resolved = dem::ShearCell(scene, 1).scene();
+  std::printf(
+      "# %s/%s: %zu particles, dt = %.3g s, intruder sub-steps %d, %lld warm-up + %lld timed "
+      "steps\n",
+      preset.c_str(), scale.c_str(), state.system.p.size(), resolved.dt_s,
+      resolved.intruder == Intruder::kNone ? 1 : resolved.intruder_substeps, warmup, steps);
   const long rss_before_kib = peak_rss_kib();  // the preparation's cell and the libraries
-  std::printf("%-8s %-12s %-16s %s\n", "threads", "wall_s", "particle_steps/s", "rebuilds");
+  std::printf("%-8s %-12s %-16s %-10s %s\n", "threads", "wall_s", "particle_steps/s", "rebuilds",
+              "simulated_s/wall_s");
   for (int t : threads) {
     dem::ShearCell cell(scene, t);
     cell.restore(state);
@@ -229,8 +243,9 @@ int main(int argc, char** argv) {
       return 4;
     }
     const double el = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-    std::printf("%-8d %-12.3f %-16.4g %lld\n", t, el, double(cell.particle_count()) * steps / el,
-                cell.system().rebuilds() - r0);
+    std::printf("%-8d %-12.3f %-16.4g %-10lld %.4g\n", t, el,
+                double(cell.particle_count()) * steps / el, cell.system().rebuilds() - r0,
+                steps * resolved.dt_s / el);
   }
   // Peak resident memory of the process against the particle count: the whole-process figure,
   // and what the timed cells added on top of the preparation (state, lists, history, scratch).

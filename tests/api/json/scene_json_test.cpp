@@ -4,6 +4,8 @@
 
 #include <gtest/gtest.h>
 
+#include "engine/scene/stability.h"
+
 namespace segscale::api {
 namespace {
 
@@ -48,6 +50,38 @@ TEST(SceneJson, CanonicalFormRoundTrips) {
   auto rc = parse_scene(to_json(c));
   ASSERT_TRUE(rc.is_ok()) << rc.status().message();
   EXPECT_EQ(to_json(rc.value()), to_json(c));
+}
+
+// intruder_substeps: "auto" or a whole number 1..64, intruder scenes only; with "auto" the
+// paper's S1 runs at the paper's dt, its intruder on 2 sub-steps (refused at 1).
+TEST(SceneJson, IntruderSubsteps) {
+  auto r = parse_scene(json::parse(
+      R"({"kind":"dem","preset":"S1","scale":"paper","overrides":{"intruder_substeps":"auto"}})"));
+  ASSERT_TRUE(r.is_ok()) << r.status().message();
+  const auto& s = std::get<DemScene>(r.value());
+  EXPECT_TRUE(s.intruder_substeps_auto);
+  const auto report = analyse_stability(s);
+  EXPECT_TRUE(report.runnable);
+  EXPECT_EQ(report.dt_s, 1e-6);
+  EXPECT_EQ(report.intruder_substeps, 2);
+  EXPECT_EQ(to_json(report)["intruder_substeps"], 2);
+  DemScene one = s;
+  one.intruder_substeps_auto = false;
+  EXPECT_FALSE(analyse_stability(one).runnable);  // the refusal names the way out
+  EXPECT_NE(analyse_stability(one).problems.front().find("intruder_substeps >= 2"),
+            std::string::npos);
+  auto three = parse_scene(json::parse(R"({"kind":"dem","preset":"S1","intruder_substeps":3})"));
+  ASSERT_TRUE(three.is_ok());
+  EXPECT_EQ(std::get<DemScene>(three.value()).intruder_substeps, 3);
+  EXPECT_EQ(to_json(three.value())["intruder_substeps"], 3);
+  EXPECT_EQ(first_field(json::parse(R"({"kind":"dem","preset":"S1","intruder_substeps":0})")),
+            "intruder_substeps");
+  EXPECT_EQ(first_field(json::parse(R"({"kind":"dem","preset":"S1","intruder_substeps":2.5})")),
+            "intruder_substeps");
+  EXPECT_EQ(first_field(json::parse(R"({"kind":"dem","preset":"S1","intruder_substeps":1000})")),
+            "intruder_substeps");
+  EXPECT_EQ(first_field(json::parse(R"({"kind":"dem","preset":"M2","intruder_substeps":2})")),
+            "intruder_substeps");
 }
 
 TEST(SceneJson, ExplicitSceneWithoutPreset) {

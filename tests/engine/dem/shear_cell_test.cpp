@@ -9,6 +9,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <string>
 
 #include "tests/support/small_cell.h"
 
@@ -103,6 +104,37 @@ TEST(ShearCell, SnapshotThenRestoreGivesTheSameTrajectoryBitForBit) {
   EXPECT_EQ(a.outputs().samples.back().plane_fz_n, b.outputs().samples.back().plane_fz_n);
 }
 
+// All-pairs check of the neighbour list: the first touching pair it lacks ("" if none), and the
+// touching pairs seen (all, and those with the intruder).
+struct ListCheck {
+  std::string missing;
+  int contacts = 0, intruder_contacts = 0;
+};
+ListCheck check_list(const System& sys) {
+  const auto& p = sys.particles();
+  const auto& nl = sys.neighbors();
+  ListCheck c;
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    for (std::size_t j = i + 1; j < p.size(); ++j) {
+      if (is_wall(p.role[i]) && is_wall(p.role[j])) continue;
+      const double dx = min_image(p.x[i] - p.x[j], sys.length());
+      const double dy = min_image(p.y[i] - p.y[j], sys.width());
+      const double dz = p.z[i] - p.z[j];
+      const double r = p.radius[i] + p.radius[j];
+      if (dx * dx + dy * dy + dz * dz >= r * r) continue;
+      ++c.contacts;
+      c.intruder_contacts += p.role[i] == Role::kIntruder || p.role[j] == Role::kIntruder;
+      bool listed = false;
+      for (auto k = nl.start[i]; k < nl.start[i + 1] && !listed; ++k)
+        listed = std::size_t(nl.partner[k]) == j;
+      for (auto k = nl.start[j]; k < nl.start[j + 1] && !listed; ++k)
+        listed = std::size_t(nl.partner[k]) == i;
+      if (!listed && c.missing.empty()) c.missing = std::to_string(i) + "-" + std::to_string(j);
+    }
+  }
+  return c;
+}
+
 // The rebuild test measures displacements against each layer's mean streamwise drift (the lid
 // drags the top of the column at u0, and testing absolute displacements rebuilt the list every
 // few steps). Its bound is meant to be exact: no touching pair may ever be missing from the
@@ -114,33 +146,51 @@ TEST(ShearCell, NeighbourListNeverMissesATouchingPair) {
   ShearCell cell(s, 2);
   ASSERT_TRUE(cell.prepare(nullptr, {}).is_ok());
   const auto& sys = cell.system();
-  const auto& p = sys.particles();
   const long long r0 = sys.rebuilds();
   int checked_contacts = 0;
   const int steps = 600;
   for (int step = 0; step < steps; ++step) {
     ASSERT_TRUE(cell.shear(nullptr, {}, 1).is_ok());
-    const auto& nl = sys.neighbors();
-    for (std::size_t i = 0; i < p.size(); ++i) {
-      for (std::size_t j = i + 1; j < p.size(); ++j) {
-        if (is_wall(p.role[i]) && is_wall(p.role[j])) continue;
-        const double dx = min_image(p.x[i] - p.x[j], sys.length());
-        const double dy = min_image(p.y[i] - p.y[j], sys.width());
-        const double dz = p.z[i] - p.z[j];
-        const double r = p.radius[i] + p.radius[j];
-        if (dx * dx + dy * dy + dz * dz >= r * r) continue;
-        ++checked_contacts;
-        bool listed = false;
-        for (auto k = nl.start[i]; k < nl.start[i + 1] && !listed; ++k)
-          listed = std::size_t(nl.partner[k]) == j;
-        for (auto k = nl.start[j]; k < nl.start[j + 1] && !listed; ++k)
-          listed = std::size_t(nl.partner[k]) == i;
-        ASSERT_TRUE(listed) << "touching pair " << i << "-" << j << " missing at step " << step;
-      }
-    }
+    const auto c = check_list(sys);
+    ASSERT_EQ(c.missing, "") << "touching pair missing at step " << step;
+    checked_contacts += c.contacts;
   }
   EXPECT_GT(checked_contacts, steps * 200);  // about 650 grains in a dense bed: ~340 contacts
   EXPECT_GT(sys.rebuilds() - r0, 0);         // the list did have to be rebuilt under shear
+}
+
+// Multiple time stepping: a small intruder on sub-steps (dt from the bulk alone, about 2x the
+// single-rate dt here) walks its own list row at every sub-step; the rebuild test bounds its
+// motion over the sub-steps and its partners' travel within the step, and rolls the step back
+// when the list may not have held. Checked like the test above, against an all-pairs search
+// after every step, for its pairs and everyone else's; and the run ends bit for bit the same
+// when restored from a snapshot halfway (the partners' averaged forces are part of the state).
+TEST(ShearCell, SubSteppedIntruderNeverMissesAPairAndRestoresBitForBit) {
+  auto s = small_cell("S1");
+  s.intruder_start_z_frac = 0.8;  // in the fast-sheared layers under the lid
+  s.intruder_substeps_auto = true;
+  ShearCell cell(s, 2);
+  ASSERT_GE(cell.scene().intruder_substeps, 2);
+  ASSERT_GT(cell.scene().dt_s, 1.5 * ShearCell(small_cell("S1"), 1).scene().dt_s);
+  ASSERT_TRUE(cell.prepare(nullptr, {}).is_ok());
+  const auto& sys = cell.system();
+  ASSERT_EQ(sys.intruder_substeps(), cell.scene().intruder_substeps);
+  int intruder_contacts = 0;
+  for (int step = 0; step < 800; ++step) {
+    ASSERT_TRUE(cell.shear(nullptr, {}, 1).is_ok());
+    const auto c = check_list(sys);
+    ASSERT_EQ(c.missing, "") << "touching pair missing at step " << step;
+    intruder_contacts += c.intruder_contacts;
+  }
+  // A small intruder rattles in the cage of larger grains: it touches one now and then.
+  EXPECT_GT(intruder_contacts, 20);
+  const auto snap = cell.snapshot();
+  ASSERT_TRUE(cell.shear(nullptr, {}, 300).is_ok());
+  ShearCell b(s, 2);
+  b.restore(snap);
+  ASSERT_TRUE(b.shear(nullptr, {}, 300).is_ok());
+  EXPECT_EQ(positions(cell), positions(b));
+  EXPECT_EQ(cell.system().particles().wy, b.system().particles().wy);
 }
 
 // Reordering particles by cell at a rebuild (what a shear cell does) relabels them and may give
