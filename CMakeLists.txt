@@ -11,6 +11,10 @@ endif()
 
 option(SEGSCALE_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 option(SEGSCALE_WERROR "Treat warnings as errors" ON)
+# Off by default: a binary for this machine's instruction set (AVX2/AVX-512, FMA) runs the DEM
+# about 12 % faster here (tests/bench, three paired runs) but not on older CPUs, so packages and
+# container images stay generic. Build with it for a long campaign on your own machine.
+option(SEGSCALE_NATIVE "Compile for this machine's CPU (-march=native)" OFF)
 
 add_compile_options(-Wall -Wextra -Wpedantic)
 if(SEGSCALE_WERROR)
@@ -20,6 +24,10 @@ if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND CMAKE_CXX_COMPILER_VERSION VERSION_L
   # GCC 12 reports -Wrestrict falsely on inlined std::string concatenation at -O2/-O3
   # (GCC bug 105329); the warning is kept on every other compiler.
   add_compile_options(-Wno-restrict)
+endif()
+if(SEGSCALE_NATIVE)
+  # GCC 12 warns falsely inside its own AVX-512 intrinsics headers (as inlined by Eigen).
+  add_compile_options(-march=native -Wno-maybe-uninitialized)
 endif()
 if(SEGSCALE_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)

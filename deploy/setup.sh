@@ -7,6 +7,7 @@
 #   SEGSCALE_BUILD_DIR   build folder (default: build)
 #   SEGSCALE_BUILD_TYPE  CMake build type (default: Release)
 #   SEGSCALE_SANITIZE    ON to build with AddressSanitizer + UndefinedBehaviorSanitizer
+#   SEGSCALE_NATIVE      ON to compile for this machine's CPU (faster DEM, not portable)
 #   SEGSCALE_SKIP_APT    1 to skip the package step (e.g. inside a prepared image)
 #   SEGSCALE_REFERENCE   1 to also install what the benchmarks compare against: LIGGGHTS,
 #                        LAMMPS, SciPy (continuum), wrk (daemon load)
@@ -60,5 +61,6 @@ fi
 build_dir="${SEGSCALE_BUILD_DIR:-build}"
 cmake -S . -B "$build_dir" -G Ninja \
   -DCMAKE_BUILD_TYPE="${SEGSCALE_BUILD_TYPE:-Release}" \
-  -DSEGSCALE_SANITIZE="${SEGSCALE_SANITIZE:-OFF}" >/dev/null
+  -DSEGSCALE_SANITIZE="${SEGSCALE_SANITIZE:-OFF}" \
+  -DSEGSCALE_NATIVE="${SEGSCALE_NATIVE:-OFF}" >/dev/null
 cmake --build "$build_dir" -j "$(nproc)"

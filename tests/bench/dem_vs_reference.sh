@@ -3,6 +3,8 @@
 # invocation (a benchmark, not a test: it prints figures and asserts nothing).
 #
 #   bash tests/bench/dem_vs_reference.sh [PRESET] [SCALE] [STEPS]     (default L2 paper 3000)
+#   DEM_BENCH=build-native/dem_bench bash tests/bench/dem_vs_reference.sh   (another build, e.g.
+#   SEGSCALE_BUILD_DIR=build-native SEGSCALE_NATIVE=ON bash deploy/setup.sh)
 #
 # segscale prepares the cell (springs at most as stiff as the quick scale, preparation only), shears it with the
 # preset's own law and dt for 1000 warm-up steps, times STEPS steps at 1 and 2 threads, and
@@ -21,7 +23,7 @@ work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
 
 echo "machine: $(lscpu | sed -n 's/^Model name: *//p'), $(nproc) cores; $(date -u +%F)"
-build/dem_bench --preset "$preset" --scale "$scale" --threads 1,2 --steps "$steps" \
+"${DEM_BENCH:-build/dem_bench}" --preset "$preset" --scale "$scale" --threads 1,2 --steps "$steps" \
   --warmup 1000 --reference-dir "$work" | tee "$work/segscale.txt"
 ours=$(awk '$1 == 1 {print $3}' "$work/segscale.txt")
 ours2=$(awk '$1 == 2 {print $3}' "$work/segscale.txt")
