@@ -56,6 +56,21 @@ add_test(NAME cli.run_L2_quick_short
           -P ${CMAKE_CURRENT_SOURCE_DIR}/support/expect_exit.cmake)
 set_tests_properties(cli.run_L2_quick_short PROPERTIES LABELS cli)
 segscale_cli_test(run_S1_paper_refused 3 run --preset S1 --scale paper --out ${CMAKE_CURRENT_BINARY_DIR}/run_s1)
+# The paper's S1 with its intruder sub-stepped passes at the paper's dt; a short quick S1 runs
+# sub-stepped end to end and says so in its summary.
+add_test(NAME cli.check_S1_paper_substeps
+  COMMAND ${CMAKE_COMMAND} -DEXPECTED=0 -DCMD=$<TARGET_FILE:segscale>
+          "-DARGS=check;${CMAKE_CURRENT_SOURCE_DIR}/support/scenes/s1_paper_substeps.json"
+          "-DSTDOUT_REGEX=\"intruder_substeps\": 2,"
+          -P ${CMAKE_CURRENT_SOURCE_DIR}/support/expect_exit.cmake)
+add_test(NAME cli.run_S1_quick_substeps_short
+  COMMAND ${CMAKE_COMMAND} -DEXPECTED=0 -DCMD=$<TARGET_FILE:segscale>
+          "-DARGS=run;${CMAKE_CURRENT_SOURCE_DIR}/support/scenes/s1_quick_substeps_short.json;--out;${CMAKE_CURRENT_BINARY_DIR}/run_s1_sub"
+          "-DMATCH_FILE=${CMAKE_CURRENT_BINARY_DIR}/run_s1_sub/summary.json"
+          "-DMATCH_REGEX=\"intruder_substeps\": [2-9]"
+          -P ${CMAKE_CURRENT_SOURCE_DIR}/support/expect_exit.cmake)
+set_tests_properties(cli.check_S1_paper_substeps cli.run_S1_quick_substeps_short PROPERTIES
+  LABELS cli)
 segscale_test(scaling_fit_test engine/analysis/scaling_fit_test.cpp segscale_engine)
 segscale_test(profiles_test engine/analysis/profiles_test.cpp segscale_engine)
 segscale_test(dem_job_test server/jobs/dem_job_test.cpp segscale_api)
