@@ -74,6 +74,21 @@ inline void contact_force(double dx, double dy, double dz, double r2, double ri,
   }
 }
 
+// contact_force for list entry k, the pair (i, j), with j's properties and the entry's history
+// read from the arrays.
+template <bool kTangential>
+inline void list_contact(const Particles& p, NeighborList& nl, std::int32_t k, std::size_t j,
+                         double dx, double dy, double dz, double r2, double ri, double imi,
+                         const Kinematics& ki, const ContactLaw& law, double dt, double f[3],
+                         double c[3]) {
+  const double m_eff = 1.0 / (imi + p.inv_mass[j]);
+  const Kinematics kj{p.vx[j], p.vy[j], p.vz[j], p.wx[j], p.wy[j], p.wz[j]};
+  double *hx = nullptr, *hy = nullptr, *hz = nullptr;
+  if constexpr (kTangential) hx = &nl.hx[k], hy = &nl.hy[k], hz = &nl.hz[k];
+  contact_force<kTangential>(dx, dy, dz, r2, ri, p.radius[j], m_eff, ki, kj, law, dt, hx, hy, hz, f,
+                             c);
+}
+
 // Adds a contact's force on the upper particle to every plane strictly between the centres.
 inline void add_to_planes(const PlaneForces& planes, double* pfx, double* pfz, double zi, double zj,
                           double fxi, double fzi) {
@@ -607,13 +622,8 @@ void System::compute_forces(PlaneForces* planes) {
         }
         const double rj = p.radius[j];
         mo = std::max(mo, (rsum - std::sqrt(r2)) / (2 * std::min(ri, rj)));
-        const double m_eff = 1.0 / (imi + p.inv_mass[j]);
-        const Kinematics kj{p.vx[j], p.vy[j], p.vz[j], p.wx[j], p.wy[j], p.wz[j]};
         double f[3], c[3];
-        double *hx = nullptr, *hy = nullptr, *hz = nullptr;
-        if constexpr (kTangential) hx = &nl.hx[k], hy = &nl.hy[k], hz = &nl.hz[k];
-        contact_force<kTangential>(dx, dy, dz, r2, ri, rj, m_eff, ki, kj, law_, dt, hx, hy, hz, f,
-                                   c);
+        list_contact<kTangential>(p, nl, k, j, dx, dy, dz, r2, ri, imi, ki, law_, dt, f, c);
         const double fxi = f[0], fyi = f[1], fzi = f[2];
         const double cx = c[0], cy = c[1], cz = c[2];
         if constexpr (kTangential) tx[i] += ri * cx, ty[i] += ri * cy, tz[i] += ri * cz;
@@ -964,13 +974,9 @@ void System::fast_forces(double tau_s, double h_s, double weight, bool last) {
         continue;
       }
       fast_overlap_ = std::max(fast_overlap_, (rsum - std::sqrt(r2)) / (2 * std::min(ri, rj)));
-      const double m_eff = 1.0 / (p.inv_mass[i] + p.inv_mass[j]);
-      const Kinematics kj{p.vx[j], p.vy[j], p.vz[j], p.wx[j], p.wy[j], p.wz[j]};
       double f[3], c[3];
-      double *hx = nullptr, *hy = nullptr, *hz = nullptr;
-      if constexpr (kTangential) hx = &nl.hx[k], hy = &nl.hy[k], hz = &nl.hz[k];
-      contact_force<kTangential>(dx, dy, dz, r2, ri, rj, m_eff, ki, kj, law_, h_s, hx, hy, hz, f,
-                                 c);
+      list_contact<kTangential>(p, nl, k, j, dx, dy, dz, r2, ri, p.inv_mass[i], ki, law_, h_s, f,
+                                c);
       fi[0] += f[0], fi[1] += f[1], fi[2] += f[2];
       fi[3] += ri * c[0], fi[4] += ri * c[1], fi[5] += ri * c[2];
       if (sj >= 0) {
