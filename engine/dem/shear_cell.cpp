@@ -278,7 +278,9 @@ Status ShearCell::settle(long long min_steps, long long max_steps, const CancelT
     }
     if (phase_step_ % 2000 == 0) {
       if (progress) {
-        progress({"settle", std::min(1.0, double(phase_step_) / double(total)),
+        // Settling may run past settle_s (up to 4x, until the bed is at rest); the job's
+        // fraction then waits at the settling share, so it never steps back when shear starts.
+        progress({"settle", double(std::min(phase_step_, settle_steps_)) / double(total),
                   std::min(1.0, double(phase_step_) / double(std::max(1LL, settle_steps_))),
                   phase_step_});
       }

@@ -30,10 +30,11 @@ fraction() {  # retried: under the load a single request may time out
   echo "$f"
 }
 state() { curl -fsS "$url/v1/jobs/$1" | sed -n 's/.*"state": *"\([a-z]*\)".*/\1/p'; }
-# Wait until both are in their sheared phase (progress moves past the preparation).
+# Wait until both are in their sheared phase: the progress fraction holds at the settling share
+# (0.3 s of 100.3 s, 0.003) until shear starts, so past 0.004 both are shearing.
 for _ in $(seq 600); do
   [ "$(state "${ids[0]}")" = running ] && [ "$(state "${ids[1]}")" = running ] &&
-    awk -v a="$(fraction "${ids[0]}")" -v b="$(fraction "${ids[1]}")" 'BEGIN {exit !(a > 0.002 && b > 0.002)}' && break
+    awk -v a="$(fraction "${ids[0]}")" -v b="$(fraction "${ids[1]}")" 'BEGIN {exit !(a > 0.004 && b > 0.004)}' && break
   sleep 1
 done
 rate() {  # progress fraction per second of job 0 over N seconds

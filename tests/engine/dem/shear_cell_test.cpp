@@ -339,6 +339,23 @@ TEST(ShearCell, BlowUpStopsWithAReason) {
   EXPECT_NE(st.message().find("numerical blow-up"), std::string::npos) << st.message();
 }
 
+// A job's progress fraction only grows: settling that runs past settle_s (the bed still
+// ringing) holds it at the settling share instead of overshooting what shear then reports.
+TEST(ShearCell, ProgressNeverStepsBack) {
+  auto s = small_cell("L2");
+  s.settle_s = 0.02;  // far too short for this bed to come to rest: settling runs long
+  s.duration_s = 0.1;
+  ShearCell cell(s, 1);
+  std::vector<double> f;
+  const ProgressSink sink = [&](const ProgressEvent& e) { f.push_back(e.fraction); };
+  ASSERT_TRUE(cell.prepare(nullptr, sink).is_ok());
+  ASSERT_TRUE(cell.shear(nullptr, sink).is_ok());
+  ASSERT_GT(cell.outputs().settle_s, 1.5 * s.settle_s);  // it did settle longer
+  ASSERT_GT(f.size(), 3u);
+  for (std::size_t k = 1; k < f.size(); ++k) EXPECT_GE(f[k], f[k - 1]) << "event " << k;
+  EXPECT_LE(f.back(), 1.0);
+}
+
 TEST(ShearCell, CancelStopsPromptly) {
   CancelToken cancel{true};
   ShearCell c(small_cell("L2"), 1);
