@@ -731,7 +731,7 @@ void System::step(PlaneForces* planes) {
         p.vx[i] = lid.vx_mps, p.vy[i] = 0, p.vz[i] = lid.vz_mps;
         p.x[i] += dt * lid.vx_mps, p.z[i] += dt * lid.vz_mps;
       }
-      if (fslot) {
+      if (fslot && fslot[i] < 0) {  // the partners' travel; its own is in its sub-steps
         v2max = std::max(v2max, p.vx[i] * p.vx[i] + p.vy[i] * p.vy[i] + p.vz[i] * p.vz[i]);
       }
       const auto a = layer_[i];

@@ -175,6 +175,7 @@ TEST(ShearCell, SubSteppedIntruderNeverMissesAPairAndRestoresBitForBit) {
   ASSERT_TRUE(cell.prepare(nullptr, {}).is_ok());
   const auto& sys = cell.system();
   ASSERT_EQ(sys.intruder_substeps(), cell.scene().intruder_substeps);
+  const long long r0 = sys.rebuilds();
   int intruder_contacts = 0;
   for (int step = 0; step < 800; ++step) {
     ASSERT_TRUE(cell.shear(nullptr, {}, 1).is_ok());
@@ -184,6 +185,8 @@ TEST(ShearCell, SubSteppedIntruderNeverMissesAPairAndRestoresBitForBit) {
   }
   // A small intruder rattles in the cage of larger grains: it touches one now and then.
   EXPECT_GT(intruder_contacts, 20);
+  // Every rebuild of a sub-stepped run takes the step back and runs the sub-steps again.
+  EXPECT_GT(sys.rebuilds() - r0, 5);
   const auto snap = cell.snapshot();
   ASSERT_TRUE(cell.shear(nullptr, {}, 300).is_ok());
   ShearCell b(s, 2);

@@ -9,6 +9,7 @@
 #include <cmath>
 #include <numbers>
 #include <random>
+#include <string>
 
 #include "engine/dem/contact/linear_oscillator.h"
 #include "engine/dem/geometry.h"
@@ -314,6 +315,66 @@ TEST(MultipleTimeStepping, StickingImpactBeyondTheSingleRateLimit) {
   // One step per dt does not integrate it: far off, or blown up.
   EXPECT_FALSE(std::abs(vc_single - vc) < 0.05 && std::abs(vn_single - 1.0) < 0.05)
       << vc_single << " " << vn_single;
+}
+
+}  // namespace
+}  // namespace segscale::dem
+
+namespace segscale::dem {
+namespace {
+
+// The list check of a sub-stepped particle: a 0.75 mm intruder bounces between two frozen
+// 1.5 mm grains 2 mm apart. At 60 m/s it closes 80 % of the skin (75 um) per step: after every
+// step every touching pair is in the list, and the elastic bounces keep the speed. At 100 m/s
+// it would cross more than a skin within one step, which no list rebuilt between steps can
+// follow: the system says so (diverged(), which a shear cell's guard turns into a failed run)
+// instead of computing with a list that misses a contact.
+struct Bounce {
+  std::string missed;
+  bool diverged;
+  double speed;
+  long long contacts, rebuilds;
+};
+Bounce bounce(double v) {
+  const double di = 0.75e-3, db = 1.5e-3, dt = 1e-6;
+  Particles p;
+  p.add(0.020, 0.025, 0.025, db / 2, kRho, Role::kBottomWall, 0);
+  p.add(0.020 + (di + db) + 2e-3, 0.025, 0.025, db / 2, kRho, Role::kBottomWall, 0);
+  p.add(0.020 + (di + db) / 2 + 1e-3, 0.025, 0.025, di / 2, kRho, Role::kIntruder, 0);
+  p.vx[2] = v;
+  System s(p, kBox, kBox, law(0, false), dt, 0, false);
+  s.set_intruder_substeps(8);
+  s.initialise();
+  Bounce out{"", false, 0, 0, 0};
+  for (int step = 0; step < 1000 && !s.diverged(); ++step) {  // dozens of bounces
+    s.step();
+    const auto& q = s.particles();
+    const auto& nl = s.neighbors();
+    std::size_t i = 0;  // the intruder's index (rebuilds reorder)
+    while (q.role[i] != Role::kIntruder) ++i;
+    out.speed = std::abs(q.vx[i]);
+    for (std::size_t j = 0; j < q.size(); ++j) {
+      if (j == i || std::abs(q.x[i] - q.x[j]) >= q.radius[i] + q.radius[j]) continue;
+      ++out.contacts;
+      bool listed = false;
+      for (auto k = nl.start[i]; k < nl.start[i + 1] && !listed; ++k)
+        listed = std::size_t(nl.partner[k]) == j;
+      if (!listed && out.missed.empty()) out.missed = "step " + std::to_string(step);
+    }
+  }
+  out.diverged = s.diverged();
+  out.rebuilds = s.rebuilds();
+  return out;
+}
+
+TEST(MultipleTimeStepping, FastIntruderNeverOutrunsTheList) {
+  const auto ok = bounce(60);
+  EXPECT_EQ(ok.missed, "");
+  EXPECT_FALSE(ok.diverged);
+  EXPECT_GT(ok.contacts, 20);
+  EXPECT_GT(ok.rebuilds, 100);  // the list had to follow it
+  EXPECT_NEAR(ok.speed, 60, 0.6);
+  EXPECT_TRUE(bounce(100).diverged);
 }
 
 }  // namespace
