@@ -361,8 +361,6 @@ void System::rebuild() {
 
   const double r_cell = st_.r_cell_m;
   auto is_big = [&](std::size_t i) { return p.radius[i] > r_cell; };
-  double r_max = 0;
-  for (double r : p.radius) r_max = std::max(r_max, r);
   const double cs = 2 * r_cell + st_.skin_m;
   const int nx = std::max(1, int(length_m_ / cs)), ny = std::max(1, int(width_m_ / cs));
   double zmin = INFINITY, zmax = -INFINITY;
@@ -484,7 +482,7 @@ void System::rebuild() {
       cell_of(i, cx, cy, cz);
       const int ri_rank = rank(i);
       const bool big = ri_rank > 0;  // searches a block sized for its reach
-      const double reach_m = p.radius[i] + (ri_rank == 2 ? r_max : r_cell) + st_.skin_m;
+      const double reach_m = p.radius[i] + (ri_rank == 2 ? fast_reach_r_m_ : r_cell) + st_.skin_m;
       const int rx = big ? int(std::ceil(reach_m / csx)) : 1;
       const int ry = big ? int(std::ceil(reach_m / csy)) : 1;
       const int rz = big ? int(std::ceil(reach_m / cs)) : 1;
