@@ -23,3 +23,9 @@ target_include_directories(segscale_engine PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(segscale_engine PUBLIC Eigen3::Eigen OpenMP::OpenMP_CXX
   PRIVATE SUNDIALS::cvode_shared SUNDIALS::nvecserial_shared SUNDIALS::sunmatrixband_shared
           SUNDIALS::sunlinsolband_shared)
+# The engine never reads errno after a math call nor traps on floating-point exceptions.
+# -fno-math-errno: GCC otherwise guards every sqrt with a branch to the library (to set errno)
+# and will not vectorise it. -fno-trapping-math: it may then compute a division or square root
+# whose result a select discards (the branch-free contact law), which if-conversion needs.
+# Neither changes a value: IEEE rounding, signed zeros, NaN and infinities all stay as they are.
+target_compile_options(segscale_engine PRIVATE -fno-math-errno -fno-trapping-math)

@@ -45,6 +45,7 @@ function(segscale_bench name)
   set_target_properties(${name} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})
 endfunction()
 segscale_bench(dem_bench)
+target_link_libraries(dem_bench PRIVATE segscale_storage)  # --prepared keeps the prepared cell
 segscale_bench(continuum_bench)
 segscale_bench(dem_error_bench)
 

@@ -28,43 +28,53 @@ void parallel_ranges(int threads, std::size_t n, F&& f) {
   for (int t = 0; t < threads; ++t) f(t, n * t / threads, n * (t + 1) / threads);
 }
 
-// Velocities of one particle as a contact sees them.
-struct Kinematics {
-  double vx, vy, vz, wx, wy, wz;
+// The relative motion of a pair as its contact law needs it: v_i - v_j, and ri w_i + rj w_j
+// (whose cross product with the normal is the contact points' rotational velocity).
+struct PairMotion {
+  double dvx, dvy, dvz, ox, oy, oz;
 };
 
+inline PairMotion pair_motion(const Particles& p, std::size_t i, std::size_t j, double ri,
+                              double rj) {
+  return {p.vx[i] - p.vx[j],           p.vy[i] - p.vy[j],           p.vz[i] - p.vz[j],
+          ri * p.wx[i] + rj * p.wx[j], ri * p.wy[i] + rj * p.wy[j], ri * p.wz[i] + rj * p.wz[j]};
+}
+
+// The normal and tangential dashpots of a pair of effective mass m_eff, kg/s.
+template <bool kPerEffectiveMass>
+inline void damping(const ContactLaw& law, double m_eff, double& cn, double& ct) {
+  cn = kPerEffectiveMass ? law.gamma_n * m_eff : law.gamma_n;
+  ct = kPerEffectiveMass ? law.gamma_t * m_eff : law.gamma_t;
+}
+
 // One contact of the linear spring-dashpot law with Coulomb-capped tangential history (paper
-// Eq. 3), shared by the pair loop and the sub-stepped intruder. (dx, dy, dz) = x_i - x_j at
-// distance r2 < (ri + rj)^2; xi is the pair's tangential history (updated). Returns the force
-// on i in f and -(n x F_t) in c (each sphere's torque is its radius times c).
+// Eq. 3), shared by the pair loop's batches and the sub-stepped intruder. (dx, dy, dz) =
+// x_i - x_j at distance r < ri + rj; (hx, hy, hz) is the pair's tangential history (updated).
+// cn, ct: the dashpots in kg/s (times m_eff under per-effective-mass damping: damping() below).
+// Returns the force on i in f and -(n x F_t) in c (each sphere's torque is its radius times c).
+// Branch-free and always inlined, so that the batch loop around it vectorises.
 template <bool kTangential>
-inline void contact_force(double dx, double dy, double dz, double r2, double ri, double rj,
-                          double m_eff, const Kinematics& a, const Kinematics& b,
-                          const ContactLaw& law, double dt, double* hx, double* hy, double* hz,
-                          double f[3], double c[3]) {
-  const double r = std::sqrt(r2);
+[[gnu::always_inline]] inline void contact_force(double dx, double dy, double dz, double r,
+                                                 double ri, double rj, double cn, double ct,
+                                                 const PairMotion& m, const ContactLaw& law,
+                                                 double dt, double& hx, double& hy, double& hz,
+                                                 double f[3], double c[3]) {
   const double overlap = ri + rj - r;
   const double inv_r = 1.0 / r;
   const Vec3 nrm{dx * inv_r, dy * inv_r, dz * inv_r};
-  const bool pem = law.per_effective_mass;
   // Relative velocity of i's contact point against j's: v_i - v_j - (ri w_i + rj w_j) x n.
-  const double ox = ri * a.wx + rj * b.wx;
-  const double oy = ri * a.wy + rj * b.wy;
-  const double oz = ri * a.wz + rj * b.wz;
-  const double vrx = a.vx - b.vx - (oy * nrm.z - oz * nrm.y);
-  const double vry = a.vy - b.vy - (oz * nrm.x - ox * nrm.z);
-  const double vrz = a.vz - b.vz - (ox * nrm.y - oy * nrm.x);
+  const double vrx = m.dvx - (m.oy * nrm.z - m.oz * nrm.y);
+  const double vry = m.dvy - (m.oz * nrm.x - m.ox * nrm.z);
+  const double vrz = m.dvz - (m.ox * nrm.y - m.oy * nrm.x);
   const double vn = vrx * nrm.x + vry * nrm.y + vrz * nrm.z;
-  const double fn =
-      normal_force_n(overlap, vn, law.kn_npm, pem ? law.gamma_n * m_eff : law.gamma_n);
+  const double fn = normal_force_n(overlap, vn, law.kn_npm, cn);
   f[0] = fn * nrm.x, f[1] = fn * nrm.y, f[2] = fn * nrm.z;
   c[0] = c[1] = c[2] = 0;
   if constexpr (kTangential) {
     const Vec3 vt{vrx - vn * nrm.x, vry - vn * nrm.y, vrz - vn * nrm.z};
-    Vec3 xi_t{*hx, *hy, *hz};
-    const Vec3 ft = tangential_force_n(xi_t, nrm, vt, dt, law.kt_npm,
-                                       pem ? law.gamma_t * m_eff : law.gamma_t, law.friction, fn);
-    *hx = xi_t.x, *hy = xi_t.y, *hz = xi_t.z;
+    Vec3 xi_t{hx, hy, hz};
+    const Vec3 ft = tangential_force_n(xi_t, nrm, vt, dt, law.kt_npm, ct, law.friction, fn);
+    hx = xi_t.x, hy = xi_t.y, hz = xi_t.z;
     f[0] += ft.x, f[1] += ft.y, f[2] += ft.z;
     // Torque r x F with the contact point at -ri n from i and +rj n from j (force -F_t): both
     // spheres get -r (n x F_t).
@@ -74,19 +84,67 @@ inline void contact_force(double dx, double dy, double dz, double r2, double ri,
   }
 }
 
-// contact_force for list entry k, the pair (i, j), with j's properties and the entry's history
-// read from the arrays.
-template <bool kTangential>
-inline void list_contact(const Particles& p, NeighborList& nl, std::int32_t k, std::size_t j,
-                         double dx, double dy, double dz, double r2, double ri, double imi,
-                         const Kinematics& ki, const ContactLaw& law, double dt, double f[3],
-                         double c[3]) {
-  const double m_eff = 1.0 / (imi + p.inv_mass[j]);
-  const Kinematics kj{p.vx[j], p.vy[j], p.vz[j], p.wx[j], p.wy[j], p.wz[j]};
-  double *hx = nullptr, *hy = nullptr, *hz = nullptr;
-  if constexpr (kTangential) hx = &nl.hx[k], hy = &nl.hy[k], hz = &nl.hz[k];
-  contact_force<kTangential>(dx, dy, dz, r2, ri, p.radius[j], m_eff, ki, kj, law, dt, hx, hy, hz, f,
-                             c);
+// The touching pairs of a run of list rows, gathered into contiguous arrays (one thread's
+// scratch, inside System::batch_): the pair loop runs the contact law over them as one loop
+// with no branches and no indirection, which the compiler vectorises (two contacts per
+// instruction with SSE2, four with AVX2) and the CPU overlaps, where one contact at a time
+// left it waiting on each contact's chain of square roots and divisions. kSize keeps the
+// arrays within L1.
+struct ContactBatch {
+  static constexpr std::size_t kSize = 128;
+  // clang-format off
+  enum Field {
+    kDx, kDy, kDz, kR2, kRi, kRj, kImSum, kDvx, kDvy, kDvz, kOx, kOy, kOz, kHx, kHy, kHz,  // in
+    kFx, kFy, kFz, kCx, kCy, kCz, kOverlap,                                              // out
+    kFields
+  };
+  // clang-format on
+  // One buffer, field after field: every array is the base plus a constant, which is what lets
+  // GCC prove they never overlap (it ignores __restrict on local pointers and gives up after
+  // ten run-time alias checks).
+  double* base;
+  std::int32_t *k, *i, *j;
+  ContactBatch(std::vector<double>& buf, std::vector<std::int32_t>& idx) {
+    buf.resize(kFields * kSize), idx.resize(3 * kSize);
+    base = buf.data(), k = idx.data(), i = k + kSize, j = i + kSize;
+  }
+  double* operator[](Field f) const { return base + f * kSize; }
+};
+
+// On x86-64 the batch loop is compiled twice, for the baseline (SSE2, two contacts per
+// instruction) and for AVX2 (four), and the loader picks the one the CPU runs (an ifunc), so a
+// portable build still uses the wider registers: 5 % on the paper cell here. Not FMA: fused
+// multiply-adds round differently, and a run must give the same bits on every x86-64 machine.
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__)
+#define SEGSCALE_SIMD_CLONES [[gnu::target_clones("avx2", "default")]]
+#else
+#define SEGSCALE_SIMD_CLONES
+#endif
+
+// The contact law over a batch's n pairs: forces, torque factors and updated histories into
+// the batch's own arrays, and each pair's overlap as a fraction of its smaller diameter. The
+// damping rule is a template argument: a run-time choice inside the loop stops GCC 12
+// vectorising it.
+template <bool kTangential, bool kPerEffectiveMass>
+SEGSCALE_SIMD_CLONES void batch_contacts(double* __restrict a, std::size_t n, const ContactLaw& law,
+                                         double dt) {
+  using F = ContactBatch;
+  constexpr std::size_t S = F::kSize;
+  const ContactLaw lw = law;  // a local copy: the stores below cannot alias it
+  for (std::size_t q = 0; q < n; ++q) {
+    const double r = std::sqrt(a[F::kR2 * S + q]);
+    const double ri = a[F::kRi * S + q], rj = a[F::kRj * S + q];
+    const PairMotion m{a[F::kDvx * S + q], a[F::kDvy * S + q], a[F::kDvz * S + q],
+                       a[F::kOx * S + q],  a[F::kOy * S + q],  a[F::kOz * S + q]};
+    double f[3], c[3], cn, ct;
+    damping<kPerEffectiveMass>(lw, 1.0 / a[F::kImSum * S + q], cn, ct);
+    contact_force<kTangential>(a[F::kDx * S + q], a[F::kDy * S + q], a[F::kDz * S + q], r, ri, rj,
+                               cn, ct, m, lw, dt, a[F::kHx * S + q], a[F::kHy * S + q],
+                               a[F::kHz * S + q], f, c);
+    a[F::kFx * S + q] = f[0], a[F::kFy * S + q] = f[1], a[F::kFz * S + q] = f[2];
+    a[F::kCx * S + q] = c[0], a[F::kCy * S + q] = c[1], a[F::kCz * S + q] = c[2];
+    a[F::kOverlap * S + q] = (ri + rj - r) / (2 * std::min(ri, rj));
+  }
 }
 
 // Adds a contact's force on the upper particle to every plane strictly between the centres.
@@ -299,6 +357,7 @@ void System::balance_ranges() {
     }
   }
   spill_.resize(nt), plane_buf_.resize(nt);
+  batch_.resize(nt), batch_idx_.resize(nt);
   layer_sum_.resize(nt), layer_dev_.resize(nt);
 }
 
@@ -602,29 +661,30 @@ void System::compute_forces(PlaneForces* planes) {
     }
     const std::size_t own = e - b;
     double mo = 0;
-    for (std::size_t i = b; i < e; ++i) {
-      if (fslot && fslot[i] >= 0) continue;  // a sub-stepped particle's row: advance_fast()
-      const double xi = p.x[i], yi = p.y[i], zi = p.z[i], ri = p.radius[i];
-      const double imi = p.inv_mass[i];
-      const Kinematics ki{p.vx[i], p.vy[i], p.vz[i], p.wx[i], p.wy[i], p.wz[i]};
-      for (auto k = nl.start[i]; k < nl.start[i + 1]; ++k) {
-        const std::size_t j = std::size_t(nl.partner[k]);
-        const double dx = min_image(xi - p.x[j], L);
-        const double dy = min_image(yi - p.y[j], W);
-        const double dz = zi - p.z[j];
-        const double rsum = ri + p.radius[j];
-        const double r2 = dx * dx + dy * dy + dz * dz;
-        if (r2 >= rsum * rsum) {
-          if constexpr (kTangential) nl.hx[k] = nl.hy[k] = nl.hz[k] = 0;
-          continue;
+    // Three passes per batch of touching pairs: the distance test over the list entries with
+    // the touching pairs' inputs gathered (below), the contact law (batch_contacts, vectorised),
+    // and the scatter (histories back, forces added in list order: the sums, and so every result,
+    // are bit for bit those of a loop that does it all per pair).
+    using F = ContactBatch;
+    const ContactBatch cb(batch_[t], batch_idx_[t]);
+    const ContactBatch& a = cb;
+    std::size_t n = 0;
+    auto flush = [&] {
+      if (pem)
+        batch_contacts<kTangential, true>(cb.base, n, law_, dt);
+      else
+        batch_contacts<kTangential, false>(cb.base, n, law_, dt);
+      for (std::size_t q = 0; q < n; ++q) {
+        const auto k = cb.k[q];
+        const auto i = std::size_t(cb.i[q]), j = std::size_t(cb.j[q]);
+        const double ri = a[F::kRi][q], rj = a[F::kRj][q];
+        const double fxi = a[F::kFx][q], fyi = a[F::kFy][q], fzi = a[F::kFz][q];
+        const double cx = a[F::kCx][q], cy = a[F::kCy][q], cz = a[F::kCz][q];
+        mo = std::max(mo, a[F::kOverlap][q]);
+        if constexpr (kTangential) {
+          nl.hx[k] = a[F::kHx][q], nl.hy[k] = a[F::kHy][q], nl.hz[k] = a[F::kHz][q];
+          tx[i] += ri * cx, ty[i] += ri * cy, tz[i] += ri * cz;
         }
-        const double rj = p.radius[j];
-        mo = std::max(mo, (rsum - std::sqrt(r2)) / (2 * std::min(ri, rj)));
-        double f[3], c[3];
-        list_contact<kTangential>(p, nl, k, j, dx, dy, dz, r2, ri, imi, ki, law_, dt, f, c);
-        const double fxi = f[0], fyi = f[1], fzi = f[2];
-        const double cx = c[0], cy = c[1], cz = c[2];
-        if constexpr (kTangential) tx[i] += ri * cx, ty[i] += ri * cy, tz[i] += ri * cz;
         fx[i] += fxi, fy[i] += fyi, fz[i] += fzi;
         if (j - b < own) {
           fx[j] -= fxi, fy[j] -= fyi, fz[j] -= fzi;
@@ -632,9 +692,40 @@ void System::compute_forces(PlaneForces* planes) {
         } else {
           spill.push_back({std::int32_t(j), {-fxi, -fyi, -fzi, rj * cx, rj * cy, rj * cz}});
         }
-        if (np) add_to_planes(*planes, pfx, pfz, zi, p.z[j], fxi, fzi);
+        if (np) add_to_planes(*planes, pfx, pfz, p.z[i], p.z[j], fxi, fzi);
+      }
+      n = 0;
+    };
+    // The distance test for every list entry; a touching pair's inputs go to the batch. (A
+    // branch-free version, every entry written and only a touching one kept, measured 20 %
+    // slower: the stores of the separated pairs cost more than the mispredictions.)
+    for (std::size_t i = b; i < e; ++i) {
+      if (fslot && fslot[i] >= 0) continue;  // a sub-stepped particle's row: advance_fast()
+      const double xi = p.x[i], yi = p.y[i], zi = p.z[i], ri = p.radius[i];
+      const double imi = p.inv_mass[i];
+      for (auto k = nl.start[i]; k < nl.start[i + 1]; ++k) {
+        const std::size_t j = std::size_t(nl.partner[k]);
+        const double dx = min_image(xi - p.x[j], L);
+        const double dy = min_image(yi - p.y[j], W);
+        const double dz = zi - p.z[j];
+        const double rj = p.radius[j], rsum = ri + rj;
+        const double r2 = dx * dx + dy * dy + dz * dz;
+        if (r2 >= rsum * rsum) {
+          if constexpr (kTangential) nl.hx[k] = nl.hy[k] = nl.hz[k] = 0;
+          continue;
+        }
+        const PairMotion m = pair_motion(p, i, j, ri, rj);
+        cb.k[n] = k, cb.i[n] = std::int32_t(i), cb.j[n] = std::int32_t(j);
+        a[F::kDx][n] = dx, a[F::kDy][n] = dy, a[F::kDz][n] = dz, a[F::kR2][n] = r2;
+        a[F::kRi][n] = ri, a[F::kRj][n] = rj, a[F::kImSum][n] = imi + p.inv_mass[j];
+        a[F::kDvx][n] = m.dvx, a[F::kDvy][n] = m.dvy, a[F::kDvz][n] = m.dvz;
+        a[F::kOx][n] = m.ox, a[F::kOy][n] = m.oy, a[F::kOz][n] = m.oz;
+        if constexpr (kTangential)
+          a[F::kHx][n] = nl.hx[k], a[F::kHy][n] = nl.hy[k], a[F::kHz][n] = nl.hz[k];
+        if (++n == F::kSize) flush();
       }
     }
+    flush();
     max_overlap_[t] = mo;
   });
   for (int u = 1; u < nt && planes; ++u) {
@@ -956,7 +1047,6 @@ void System::fast_forces(double tau_s, double h_s, double weight, bool last) {
       fi[2] -= f;
       fast_lid_fz_ += weight * f;
     }
-    const Kinematics ki{p.vx[i], p.vy[i], p.vz[i], p.wx[i], p.wy[i], p.wz[i]};
     for (auto k = nl.start[i]; k < nl.start[i + 1]; ++k) {
       const std::size_t j = std::size_t(nl.partner[k]);
       const std::int32_t sj = fast_slot_[j];
@@ -971,10 +1061,21 @@ void System::fast_forces(double tau_s, double h_s, double weight, bool last) {
         if constexpr (kTangential) nl.hx[k] = nl.hy[k] = nl.hz[k] = 0;
         continue;
       }
-      fast_overlap_ = std::max(fast_overlap_, (rsum - std::sqrt(r2)) / (2 * std::min(ri, rj)));
-      double f[3], c[3];
-      list_contact<kTangential>(p, nl, k, j, dx, dy, dz, r2, ri, p.inv_mass[i], ki, law_, h_s, f,
-                                c);
+      const double r = std::sqrt(r2);
+      fast_overlap_ = std::max(fast_overlap_, (rsum - r) / (2 * std::min(ri, rj)));
+      double f[3], c[3], cn, ct, none = 0;
+      const double m_eff = 1.0 / (p.inv_mass[i] + p.inv_mass[j]);
+      if (pem)
+        damping<true>(law_, m_eff, cn, ct);
+      else
+        damping<false>(law_, m_eff, cn, ct);
+      const PairMotion m = pair_motion(p, i, j, ri, rj);
+      if constexpr (kTangential) {
+        contact_force<true>(dx, dy, dz, r, ri, rj, cn, ct, m, law_, h_s, nl.hx[k], nl.hy[k],
+                            nl.hz[k], f, c);
+      } else {
+        contact_force<false>(dx, dy, dz, r, ri, rj, cn, ct, m, law_, h_s, none, none, none, f, c);
+      }
       fi[0] += f[0], fi[1] += f[1], fi[2] += f[2];
       fi[3] += ri * c[0], fi[4] += ri * c[1], fi[5] += ri * c[2];
       if (sj >= 0) {

@@ -192,6 +192,9 @@ class System {
   std::vector<std::vector<double>> plane_buf_;    // per thread: fx then fz of each plane
   std::vector<double> max_overlap_, lid_part_;    // per thread
   std::vector<std::vector<double>> permute_tmp_;  // per thread, reused at every rebuild
+  // Per thread: the pair loop's batch of touching pairs (ContactBatch in system.cpp).
+  std::vector<std::vector<double>> batch_;
+  std::vector<std::vector<std::int32_t>> batch_idx_;
   // Sub-stepped particles (multiple time stepping), in index order; derived from the roles.
   int substeps_ = 1;
   std::vector<std::int32_t> fast_;

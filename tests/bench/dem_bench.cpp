@@ -7,17 +7,24 @@
 //
 //   dem_bench [--preset L2] [--scale paper] [--threads 1,2] [--steps 2000] [--warmup 1000]
 //             [--reference-dir DIR] [--tile NX,NY] [--skin M] [--substeps N|auto]
+//             [--prepared FILE]
 // --tile replicates the prepared cell NX x NY times along the periodic x and y (a cell NX*NY
 // times the volume, prepared in the time of one): the cost-per-particle-step curve. The
 // replicas start with an empty contact history, which a throughput figure does not notice.
 // --substeps sub-steps the intruder (multiple time stepping) instead of lowering the whole
 // cell's dt where the stability check refuses the preset's dt. Each line also gives simulated
 // seconds per wall-clock second, the figure that compares runs at different dt.
-// Each run also reports the process's peak resident memory per particle.
+// Each run also reports the process's peak resident memory per particle, and a hash of the
+// final positions and velocities: an optimisation that claims to keep the arithmetic must
+// leave it unchanged for the same preset, steps and thread count.
+// --prepared FILE keeps the prepared cell (before --skin and --tile) in FILE: the first run
+// writes it, later runs of the same preset and scale read it and skip the half-minute
+// preparation, so that paired A/B runs and callgrind's instruction counts see the same cell.
 #include <sys/resource.h>
 
 #include <algorithm>
 #include <chrono>
+#include <cstdint>
 #include <cstdio>
 #include <cstdlib>
 #include <fstream>
@@ -29,10 +36,21 @@
 #include "engine/dem/shear_cell.h"
 #include "engine/scene/presets.h"
 #include "engine/scene/stability.h"
+#include "storage/snapshot_file.h"
 
 using namespace segscale;
 
 namespace {
+
+// FNV-1a over the bytes of the particles' positions and velocities.
+std::uint64_t state_hash(const dem::Particles& p) {
+  std::uint64_t h = 1469598103934665603ull;
+  for (const auto* v : {&p.x, &p.y, &p.z, &p.vx, &p.vy, &p.vz, &p.wx, &p.wy, &p.wz}) {
+    const auto* b = reinterpret_cast<const unsigned char*>(v->data());
+    for (std::size_t k = 0; k < v->size() * sizeof(double); ++k) h = (h ^ b[k]) * 1099511628211ull;
+  }
+  return h;
+}
 
 long peak_rss_kib() {
   rusage u{};
@@ -157,7 +175,7 @@ int main(int argc, char** argv) {
   long long steps = 2000, warmup = 1000;
   double skin_override = 0;  // m; 0: ShearCell's rule
   int tile_x = 1, tile_y = 1;
-  std::string substeps;
+  std::string substeps, prepared;
   for (int i = 1; i + 1 < argc; i += 2) {
     const std::string k = argv[i], v = argv[i + 1];
     if (k == "--preset")
@@ -176,6 +194,8 @@ int main(int argc, char** argv) {
       skin_override = std::atof(v.c_str());
     else if (k == "--substeps")
       substeps = v;
+    else if (k == "--prepared")
+      prepared = v;
     else if (k == "--tile")
       std::sscanf(v.c_str(), "%d,%d", &tile_x, &tile_y);
     else {
@@ -200,12 +220,27 @@ int main(int argc, char** argv) {
   soft.kn_npm = std::min(soft.kn_npm, 8.1e3), soft.kt_npm = std::min(soft.kt_npm, 8.6e3);
   soft.dt_auto = true;
   soft.settle_s = 0.4;
-  dem::ShearCell prep(soft, 2);
-  if (auto st = prep.prepare(nullptr, {}); !st.is_ok()) {
-    std::cerr << "dem_bench: preparation failed: " << st.message() << "\n";
-    return 4;
+  const std::string tag = "dem_bench " + preset + "/" + scale;
+  dem::ShearCellState state;
+  if (auto cached = prepared.empty() ? Result<dem::ShearCellState>(Status(Code::kNotFound, ""))
+                                     : storage::read_snapshot(prepared, tag);
+      cached.is_ok()) {
+    state = std::move(cached).value();
+    std::printf("# prepared cell read from %s\n", prepared.c_str());
+  } else {
+    dem::ShearCell prep(soft, 2);
+    if (auto st = prep.prepare(nullptr, {}); !st.is_ok()) {
+      std::cerr << "dem_bench: preparation failed: " << st.message() << "\n";
+      return 4;
+    }
+    state = prep.snapshot();
+    if (!prepared.empty()) {
+      if (auto st = storage::write_snapshot(prepared, state, tag); !st.is_ok()) {
+        std::cerr << "dem_bench: " << st.message() << "\n";
+        return 4;
+      }
+    }
   }
-  auto state = prep.snapshot();
   // The skin the production scene would use (ShearCell's rule), not the soft preparation's.
   const double skin =
       std::clamp(40 * scene.u0_mps * dem::ShearCell(scene, 1).scene().dt_s,
@@ -226,8 +261,8 @@ int main(int argc, char** argv) {
       preset.c_str(), scale.c_str(), state.system.p.size(), resolved.dt_s,
       resolved.intruder == Intruder::kNone ? 1 : resolved.intruder_substeps, warmup, steps);
   const long rss_before_kib = peak_rss_kib();  // the preparation's cell and the libraries
-  std::printf("%-8s %-12s %-16s %-10s %s\n", "threads", "wall_s", "particle_steps/s", "rebuilds",
-              "simulated_s/wall_s");
+  std::printf("%-8s %-12s %-16s %-10s %-19s %s\n", "threads", "wall_s", "particle_steps/s",
+              "rebuilds", "simulated_s/wall_s", "state_hash");
   for (int t : threads) {
     dem::ShearCell cell(scene, t);
     cell.restore(state);
@@ -243,9 +278,10 @@ int main(int argc, char** argv) {
       return 4;
     }
     const double el = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-    std::printf("%-8d %-12.3f %-16.4g %-10lld %.4g\n", t, el,
+    std::printf("%-8d %-12.3f %-16.4g %-10lld %-19.4g %016llx\n", t, el,
                 double(cell.particle_count()) * steps / el, cell.system().rebuilds() - r0,
-                steps * resolved.dt_s / el);
+                steps * resolved.dt_s / el,
+                static_cast<unsigned long long>(state_hash(cell.system().particles())));
   }
   // Peak resident memory of the process against the particle count: the whole-process figure,
   // and what the timed cells added on top of the preparation (state, lists, history, scratch).

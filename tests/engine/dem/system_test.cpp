@@ -6,6 +6,7 @@
 
 #include <gtest/gtest.h>
 
+#include <array>
 #include <cmath>
 #include <numbers>
 #include <random>
@@ -239,6 +240,87 @@ TEST(Determinism, SameStateSameThreadsSameBits) {
   // and a granular gas amplifies that rounding chaotically, so it is a different trajectory.
   EXPECT_EQ(run(1), run(1));
   EXPECT_EQ(run(2), run(2));
+}
+
+// The pair loop gathers touching pairs into batches of 128 for its vectorised contact law and
+// scatters the forces back, a range's own particles directly and the rest as spills. Against
+// the superposition of each touching pair evaluated alone (a two-particle System, so no batch
+// ever holds more than one pair): a 5 mm sphere with 300 touching 0.6 mm grains (its row spans
+// two batches and part of a third) among 400 random grains, random velocities and spins, for
+// both damping rules, with and without friction, on 1 and 3 threads. Only the order of the
+// sums differs, so the forces agree to 1e-12 of the largest.
+TEST(PairLoop, BatchedForcesAreTheSumOfEveryPairAlone) {
+  std::mt19937_64 rng(21);
+  std::uniform_real_distribution<double> u(-1, 1);
+  const double box = 0.03, rb = 5e-3, rs = 6e-4, c = 0.015;
+  Particles p;
+  p.add(c, c, c, rb, kRho, Role::kBulk, 1);
+  for (int k = 0; k < 300; ++k) {  // on the big sphere, overlapping it by 5 % of a diameter
+    const double zc = u(rng), phi = std::numbers::pi * u(rng), s = std::sqrt(1 - zc * zc);
+    const double d = rb + rs - 0.06e-3;
+    p.add(c + d * s * std::cos(phi), c + d * s * std::sin(phi), c + d * zc, rs, kRho, Role::kBulk,
+          0);
+  }
+  for (int k = 0; k < 400; ++k) {
+    p.add(c + 0.014 * u(rng), c + 0.014 * u(rng), c + 0.014 * u(rng), rs, kRho, Role::kBulk, 0);
+  }
+  for (auto* v : {&p.vx, &p.vy, &p.vz}) {
+    for (double& x : *v) x = 0.3 * u(rng);
+  }
+  for (auto* v : {&p.wx, &p.wy, &p.wz}) {
+    for (double& x : *v) x = 300 * u(rng);
+  }
+  const std::size_t n = p.size();
+  for (const ContactLaw& l : {law(12, true, 0.5), law(12, false, 0.5), law(12, true, 0.0)}) {
+    std::vector<std::array<double, 6>> ref(n, std::array<double, 6>{});
+    int big_pairs = 0;
+    for (std::size_t i = 0; i < n; ++i) {
+      for (std::size_t j = i + 1; j < n; ++j) {
+        const double dx = p.x[i] - p.x[j], dy = p.y[i] - p.y[j], dz = p.z[i] - p.z[j];
+        const double rr = p.radius[i] + p.radius[j];
+        if (dx * dx + dy * dy + dz * dz >= rr * rr) continue;
+        big_pairs += i == 0;
+        Particles two;
+        for (std::size_t q : {i, j}) {
+          two.add(p.x[q], p.y[q], p.z[q], p.radius[q], kRho, Role::kBulk, 0);
+          two.vx.back() = p.vx[q], two.vy.back() = p.vy[q], two.vz.back() = p.vz[q];
+          two.wx.back() = p.wx[q], two.wy.back() = p.wy[q], two.wz.back() = p.wz[q];
+        }
+        System s(two, box, box, l, 1e-7, 0, false);
+        s.initialise();
+        const auto& q = s.particles();
+        for (int a = 0; a < 2; ++a) {
+          const std::size_t t = a ? j : i;
+          const double f[6] = {q.fx[a], q.fy[a], q.fz[a], q.tx[a], q.ty[a], q.tz[a]};
+          for (int m = 0; m < 6; ++m) ref[t][m] += f[m];
+        }
+      }
+    }
+    ASSERT_GT(big_pairs, 2 * 128);  // the big sphere's row needs more than two batches
+    double fmax = 0, tmax = 0;
+    for (const auto& f : ref) {
+      for (int m = 0; m < 3; ++m) fmax = std::max(fmax, std::abs(f[m]));
+      for (int m = 3; m < 6; ++m) tmax = std::max(tmax, std::abs(f[m]));
+    }
+    ASSERT_GT(fmax, 0);
+    if (l.has_tangential()) {
+      ASSERT_GT(tmax, 0);
+    }
+    for (int threads : {1, 3}) {
+      System s(p, box, box, l, 1e-7, 0, false);
+      s.set_threads(threads);
+      s.initialise();
+      const auto& q = s.particles();
+      for (std::size_t i = 0; i < n; ++i) {
+        const double f[6] = {q.fx[i], q.fy[i], q.fz[i], q.tx[i], q.ty[i], q.tz[i]};
+        for (int m = 0; m < 6; ++m) {
+          ASSERT_NEAR(f[m], ref[i][m], 1e-12 * (m < 3 ? fmax : std::max(tmax, 1e-300)))
+              << "particle " << i << " component " << m << " threads " << threads << " friction "
+              << l.friction << " per_effective_mass " << l.per_effective_mass;
+        }
+      }
+    }
+  }
 }
 
 }  // namespace
