@@ -216,9 +216,9 @@ void System::initialise() {
   aggregate_fast();
   fast_spill_ = fast_avg_;
   if (law_.has_tangential())
-    compute_forces<true>(nullptr);
+    compute_forces<true>(nullptr, 0);
   else
-    compute_forces<false>(nullptr);
+    compute_forces<false>(nullptr, 0);
   finish_fast(nullptr);
 }
 
@@ -356,7 +356,7 @@ void System::balance_ranges() {
       bounds_[t] = i;
     }
   }
-  spill_.resize(nt), plane_buf_.resize(nt);
+  spill_.resize(nt), plane_buf_.resize(nt), lid_idx_.resize(nt);
   batch_.resize(nt), batch_idx_.resize(nt);
   layer_sum_.resize(nt), layer_dev_.resize(nt);
 }
@@ -485,9 +485,16 @@ void System::rebuild() {
   // Ownership rank: a sub-stepped particle owns all its pairs (its sub-steps then walk its own
   // row only), a big one all but those, an ordinary one those with higher-indexed ordinary
   // particles. Only an owner searches wide enough to find every partner.
-  auto rank = [&](std::size_t i) {
-    return !fast_slot_.empty() && fast_slot_[i] >= 0 ? 2 : (is_big(i) ? 1 : 0);
-  };
+  // Read once per candidate in the search, so kept as one byte per particle: the rank in the
+  // low bits, and a wall flag (pairs of two wall particles are never listed).
+  constexpr std::uint8_t kWallBit = 4;
+  search_flags_.resize(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    const int r = !fast_slot_.empty() && fast_slot_[i] >= 0 ? 2 : (is_big(i) ? 1 : 0);
+    search_flags_[i] = std::uint8_t(r | (is_wall(p.role[i]) ? kWallBit : 0));
+  }
+  const std::uint8_t* flags = search_flags_.data();
+  auto rank = [flags](std::size_t i) { return int(flags[i] & 3); };
   st_.ref_x = p.x, st_.ref_y = p.y, st_.ref_z = p.z;
   st_.drift_u_m.clear(), st_.drift_du_m.clear();  // nothing has drifted since this rebuild
   assign_layers();
@@ -517,7 +524,7 @@ void System::rebuild() {
     const double dy = min_image(p.y[i] - p.y[j], width_m_);
     const double dz = p.z[i] - p.z[j];
     const double cut = p.radius[i] + p.radius[j] + st_.skin_m;
-    const bool walls = is_wall(p.role[i]) && is_wall(p.role[j]);
+    const bool walls = (flags[i] & flags[j] & kWallBit) != 0;
     out[m] = std::int32_t(j);
     m += std::size_t(!walls & (dx * dx + dy * dy + dz * dz < cut * cut));
   };
@@ -559,8 +566,19 @@ void System::rebuild() {
             const int x = absx ? oxv : wrap_cell(cx + oxv, nx);
             const std::size_t c = (std::size_t(z) * ny + y) * nx + x;
             if (by_cell && !big && c < c0) continue;
-            const auto k0 = cell_start[c], k1 = cell_start[c + 1];
+            auto k0 = cell_start[c];
+            const auto k1 = cell_start[c + 1];
             if (out.size() < m + std::size_t(k1 - k0)) out.resize(2 * (m + std::size_t(k1 - k0)));
+            if (by_cell && !big) {
+              // Reordered (cell_items is the identity): only the particles after i in its own
+              // cell, and every particle of a higher-numbered cell, have higher indices.
+              if (c == c0) k0 = std::int32_t(i) + 1;
+              for (std::int32_t k = k0; k < k1; ++k) {
+                if (flags[k] & 3) continue;  // a big or sub-stepped particle owns the pair
+                consider(out.data(), m, i, std::size_t(k));
+              }
+              continue;
+            }
             for (std::int32_t k = k0; k < k1; ++k) {
               const std::size_t j = std::size_t(cell_items[k]);
               if (j == i) continue;
@@ -625,7 +643,7 @@ void System::rebuild() {
 }
 
 template <bool kTangential>
-void System::compute_forces(PlaneForces* planes) {
+void System::compute_forces(PlaneForces* planes, double kick_h) {
   auto& p = st_.p;
   auto& nl = st_.list;
   const int nt = threads_;
@@ -754,10 +772,13 @@ void System::compute_forces(PlaneForces* planes) {
     }
     apply(fast_spill_);  // the sub-stepped particles' pairs, averaged over the step
     double lid_fz = 0;
+    auto& lid_idx = lid_idx_[t];  // the lid's particles, whose speed step() sets after this
+    lid_idx.clear();
     for (std::size_t i = b; i < e; ++i) {
       if (fslot && fslot[i] >= 0) continue;  // its forces come from its last sub-step
       if (p.role[i] == Role::kTopWall) {
         lid_fz += p.fz[i];
+        lid_idx.push_back(std::int32_t(i));
         continue;
       }
       if (p.role[i] == Role::kBottomWall) continue;
@@ -773,6 +794,13 @@ void System::compute_forces(PlaneForces* planes) {
         const double f = normal_force_n(p.z[i] + r - plane_top, -(p.vz[i] - lid.vz_mps), kn, c);
         p.fz[i] -= f;
         lid_fz += f;
+      }
+      if (kick_h != 0) {  // the step's closing half kick, while the particle is in cache
+        const double im = p.inv_mass[i], ii = p.inv_inertia[i];
+        p.vx[i] += kick_h * p.fx[i] * im, p.vy[i] += kick_h * p.fy[i] * im;
+        p.vz[i] += kick_h * p.fz[i] * im;
+        p.wx[i] += kick_h * p.tx[i] * ii, p.wy[i] += kick_h * p.ty[i] * ii;
+        p.wz[i] += kick_h * p.tz[i] * ii;
       }
     }
     lid_part_[t] = lid_fz;
@@ -807,6 +835,8 @@ void System::step(PlaneForces* planes) {
     auto& dev = layer_dev_[t];
     sum.assign(nlay, 0.0), dev.assign(nlay, 0.0);
     double v2max = 0;
+    std::int32_t la = -1;  // the layer of the particles just passed, and its running values
+    double lsum = 0, ldev = 0, lpred = 0;
     for (std::size_t i = b; i < e; ++i) {
       const double im = p.inv_mass[i];
       if (fslot && fslot[i] >= 0) {
@@ -823,14 +853,23 @@ void System::step(PlaneForces* planes) {
       if (fslot && fslot[i] < 0) {  // the partners' travel; its own is in its sub-steps
         v2max = std::max(v2max, p.vx[i] * p.vx[i] + p.vy[i] * p.vy[i] + p.vz[i] * p.vz[i]);
       }
+      // The layer's running sum and largest deviation stay in registers while the layer does
+      // not change (particles ordered by cell come layer by layer), instead of a load and a
+      // store through memory per particle; the sums add in the same order, so the same bits.
       const auto a = layer_[i];
+      if (a != la) {
+        if (la >= 0) sum[std::size_t(la)] = lsum, dev[std::size_t(la)] = ldev;
+        la = a, lsum = sum[std::size_t(a)], ldev = dev[std::size_t(a)];
+        lpred = layer_pred_[std::size_t(a)];
+      }
       const double ux = min_image(p.x[i] - st_.ref_x[i], L);
-      sum[a] += ux;
-      const double dx = ux - layer_pred_[a];
+      lsum += ux;
+      const double dx = ux - lpred;
       const double dy = min_image(p.y[i] - st_.ref_y[i], W);
       const double dz = p.z[i] - st_.ref_z[i];
-      dev[a] = std::max(dev[a], dx * dx + dy * dy + dz * dz);
+      ldev = std::max(ldev, dx * dx + dy * dy + dz * dz);
     }
+    if (la >= 0) sum[std::size_t(la)] = lsum, dev[std::size_t(la)] = ldev;
     vmax_part_[std::size_t(t)] = v2max;
   });
   if (mts) {
@@ -855,25 +894,19 @@ void System::step(PlaneForces* planes) {
       rebuild();
     }
   }
+  // Forces, and the closing half kick of every free particle (its force is final once the
+  // force pass has added its body forces; a sub-stepped particle's own sub-steps kicked it).
   if (law_.has_tangential())
-    compute_forces<true>(planes);
+    compute_forces<true>(planes, h);
   else
-    compute_forces<false>(planes);
+    compute_forces<false>(planes, h);
   finish_fast(planes);
-  if (lid.enabled) lid.vz_mps += h * lid_acc();
-  for_ranges([&](int, std::size_t b, std::size_t e) {
-    for (std::size_t i = b; i < e; ++i) {
-      const double im = p.inv_mass[i];
-      if (im == 0) {
-        if (p.role[i] == Role::kTopWall && lid.enabled) p.vz[i] = lid.vz_mps;
-        continue;
-      }
-      if (fslot && fslot[i] >= 0) continue;  // fully kicked by its sub-steps
-      p.vx[i] += h * p.fx[i] * im, p.vy[i] += h * p.fy[i] * im, p.vz[i] += h * p.fz[i] * im;
-      const double ii = p.inv_inertia[i];
-      p.wx[i] += h * p.tx[i] * ii, p.wy[i] += h * p.ty[i] * ii, p.wz[i] += h * p.tz[i] * ii;
+  if (lid.enabled) {
+    lid.vz_mps += h * lid_acc();
+    for (const auto& idx : lid_idx_) {
+      for (const std::int32_t i : idx) p.vz[std::size_t(i)] = lid.vz_mps;
     }
-  });
+  }
   ++st_.step;
 }
 

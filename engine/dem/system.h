@@ -153,8 +153,10 @@ class System {
   void assign_layers();
   void balance_ranges();
   void permute(const std::vector<std::int32_t>& perm);
+  // Forces at the current positions; kick_h != 0 also gives each free particle (not
+  // sub-stepped) the half kick v += kick_h F / m, w += kick_h T / I with its final force.
   template <bool kTangential>
-  void compute_forces(PlaneForces* planes);
+  void compute_forces(PlaneForces* planes, double kick_h);
   void find_fast();
   void save_fast();
   void restore_fast();
@@ -189,9 +191,11 @@ class System {
     double f[6];  // fx, fy, fz, tx, ty, tz
   };
   std::vector<std::vector<Spill>> spill_;
-  std::vector<std::vector<double>> plane_buf_;    // per thread: fx then fz of each plane
-  std::vector<double> max_overlap_, lid_part_;    // per thread
-  std::vector<std::vector<double>> permute_tmp_;  // per thread, reused at every rebuild
+  std::vector<std::vector<double>> plane_buf_;      // per thread: fx then fz of each plane
+  std::vector<double> max_overlap_, lid_part_;      // per thread
+  std::vector<std::vector<std::int32_t>> lid_idx_;  // per thread: the lid's particles it owns
+  std::vector<std::vector<double>> permute_tmp_;    // per thread, reused at every rebuild
+  std::vector<std::uint8_t> search_flags_;          // per particle, rebuilt at every rebuild
   // Per thread: the pair loop's batch of touching pairs (ContactBatch in system.cpp).
   std::vector<std::vector<double>> batch_;
   std::vector<std::vector<std::int32_t>> batch_idx_;
