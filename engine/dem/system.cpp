@@ -427,9 +427,11 @@ void System::rebuild() {
   // A diverged state (NaN, or grains flung far away) must not size the grid: flag it for the
   // caller's guard and fall back to one layer of cells.
   const double extent = (zmax - zmin) / cs;
+  bool cells_exact = true;  // every particle inside its cell's box (not in the fallback)
   if (!std::isfinite(extent) || extent > 1e5) {
     diverged_ = true;
     zmin = 0, zmax = 0;
+    cells_exact = false;
   }
   const int nz = std::max(1, int((zmax - zmin) / cs) + 1);
   const double csx = length_m_ / nx, csy = width_m_ / ny;
@@ -557,15 +559,31 @@ void System::rebuild() {
       const auto& ox = big ? oxb : ox1;
       const auto& oy = big ? oyb : oy1;
       const std::size_t c0 = (std::size_t(cz) * ny + cy) * nx + cx;
+      // An ordinary particle skips a neighbour cell that lies wholly beyond its reach from
+      // where it sits in its own cell (13 % fewer instructions in the search, callgrind, paper
+      // L2). g[0], g[2]: its distances to its cell's lower and upper faces per axis (g[1] = 0:
+      // the same layer of cells); the reach is widened against rounding, so a pair at the
+      // cut-off is never lost.
+      const bool prune = !big && !absx && !absy && cells_exact;
+      double gx[3] = {}, gy[3] = {}, gz[3] = {}, reach2 = 0;
+      if (prune) {
+        gx[0] = p.x[i] - cx * csx, gx[2] = (cx + 1) * csx - p.x[i];
+        gy[0] = p.y[i] - cy * csy, gy[2] = (cy + 1) * csy - p.y[i];
+        gz[0] = p.z[i] - (zmin + cz * cs), gz[2] = zmin + (cz + 1) * cs - p.z[i];
+        reach2 = reach_m * reach_m * (1 + 1e-9);
+      }
       for (int dz = -rz; dz <= rz; ++dz) {
         const int z = cz + dz;
         if (z < 0 || z >= nz) continue;
+        const double g2z = prune ? gz[dz + 1] * gz[dz + 1] : 0;
         for (int oyv : oy) {
           const int y = absy ? oyv : wrap_cell(cy + oyv, ny);
+          const double g2yz = prune ? g2z + gy[oyv + 1] * gy[oyv + 1] : 0;
           for (int oxv : ox) {
             const int x = absx ? oxv : wrap_cell(cx + oxv, nx);
             const std::size_t c = (std::size_t(z) * ny + y) * nx + x;
             if (by_cell && !big && c < c0) continue;
+            if (prune && g2yz + gx[oxv + 1] * gx[oxv + 1] > reach2) continue;
             auto k0 = cell_start[c];
             const auto k1 = cell_start[c + 1];
             if (out.size() < m + std::size_t(k1 - k0)) out.resize(2 * (m + std::size_t(k1 - k0)));

@@ -242,6 +242,55 @@ TEST(Determinism, SameStateSameThreadsSameBits) {
   EXPECT_EQ(run(2), run(2));
 }
 
+// The neighbour search right after a rebuild against all pairs: every pair closer than the
+// sum of its radii plus the skin is listed exactly once (never a pair of two wall particles),
+// and no other. Grains of 1.2 and 1.5 mm with a 4 mm sphere and a layer of wall particles, in a
+// box of 6 x 5 cells, reordered by cell and not; this is what the search's shortcuts (the half
+// stencil, its own cell started after i, cells beyond the reach skipped) must never change.
+TEST(NeighborSearch, ListsEveryPairWithinTheCutOffOnce) {
+  std::mt19937_64 rng(5);
+  std::uniform_real_distribution<double> u(0, 1);
+  const double L = 0.0125, W = 0.011;
+  Particles p;
+  for (int k = 0; k < 30; ++k)
+    p.add(u(rng) * L, u(rng) * W, 0.0, 7.5e-4, kRho, Role::kBottomWall, 0);
+  p.add(0.5 * L, 0.5 * W, 0.006, 2e-3, kRho, Role::kBulk, 1);
+  for (int k = 0; k < 700; ++k) {
+    p.add(u(rng) * L, u(rng) * W, 0.0008 + 0.012 * u(rng), k % 2 ? 6e-4 : 7.5e-4, kRho, Role::kBulk,
+          0);
+  }
+  for (const bool reorder : {false, true}) {
+    System s(p, L, W, law(12, true, 0.5), 1e-7, 0, false);
+    s.set_reorder(reorder);
+    s.set_skin(3e-4);
+    s.initialise();
+    const auto& q = s.particles();
+    const auto& nl = s.neighbors();
+    const std::size_t n = q.size();
+    std::vector<int> listed(n * n, 0);
+    for (std::size_t i = 0; i < n; ++i) {
+      for (auto k = nl.start[i]; k < nl.start[i + 1]; ++k) {
+        const auto j = std::size_t(nl.partner[k]);
+        ++listed[std::min(i, j) * n + std::max(i, j)];
+      }
+    }
+    int within = 0;
+    for (std::size_t i = 0; i < n; ++i) {
+      for (std::size_t j = i + 1; j < n; ++j) {
+        const double dx = min_image(q.x[i] - q.x[j], L), dy = min_image(q.y[i] - q.y[j], W);
+        const double dz = q.z[i] - q.z[j], cut = q.radius[i] + q.radius[j] + 3e-4;
+        const bool walls = is_wall(q.role[i]) && is_wall(q.role[j]);
+        const int expect = !walls && dx * dx + dy * dy + dz * dz < cut * cut ? 1 : 0;
+        within += expect;
+        ASSERT_EQ(listed[i * n + j], expect)
+            << "pair " << i << "-" << j << " at " << std::sqrt(dx * dx + dy * dy + dz * dz)
+            << " m, cut-off " << cut << " m, reorder " << reorder;
+      }
+    }
+    EXPECT_GT(within, 2000);
+  }
+}
+
 // The pair loop gathers touching pairs into batches of 128 for its vectorised contact law and
 // scatters the forces back, a range's own particles directly and the rest as spills. Against
 // the superposition of each touching pair evaluated alone (a two-particle System, so no batch
