@@ -162,6 +162,16 @@ Particles ShearCell::build_particles(const DemScene& s, std::mt19937_64& rng, do
   return out;
 }
 
+// Long enough that the list outlives about 40 steps of lid travel (few rebuilds at a large
+// quick dt), short enough that the list stays short at the paper's dt. The lower bound was a
+// tenth of a diameter until the pair loop got faster than the rebuilds: at the paper's dt
+// (where 40 steps of lid travel is below both bounds) a fifth ran 4 % faster on one thread and
+// 8 to 27 % on two, paper L2, 3 paired runs (tests/bench/dem_bench --skin).
+double shear_cell_skin_m(const DemScene& resolved) {
+  const double d_min = resolved.smallest_diameter_m();
+  return std::clamp(40 * resolved.u0_mps * resolved.dt_s, 0.2 * d_min, 0.5 * d_min);
+}
+
 ShearCell::ShearCell(const DemScene& scene, int threads)
     : scene_(with_resolved_dt(scene)),
       sys_(Particles{}, scene.length_m, scene.width_m, law_of(scene), with_resolved_dt(scene).dt_s,
@@ -175,10 +185,7 @@ ShearCell::ShearCell(const DemScene& scene, int threads)
   sys_.set_threads(threads);
   sys_.set_reorder(!std::getenv("SEGDBG_NOREORDER"));
   sys_.set_intruder_substeps(scene_.intruder_substeps);  // a restored run needs it too
-  // Skin: about 40 steps of lid travel between rebuilds, within a tenth to a half of the
-  // smallest diameter (short lists for the paper's dt, few rebuilds for a large quick dt).
-  const double d_min = scene_.smallest_diameter_m();
-  sys_.set_skin(std::clamp(40 * scene_.u0_mps * scene_.dt_s, 0.1 * d_min, 0.5 * d_min));
+  sys_.set_skin(shear_cell_skin_m(scene_));
   const auto& p = sys_.particles();
   Lid lid;
   lid.enabled = true;

@@ -55,6 +55,10 @@ struct ShearCellState {
   long long phase_step = 0;
 };
 
+// The Verlet skin a shear cell uses for a scene (dt resolved): about 40 steps of lid travel
+// between rebuilds, within a fifth to a half of the smallest diameter.
+double shear_cell_skin_m(const DemScene& resolved);
+
 class ShearCell {
  public:
   // scene must be valid and runnable; its dt is resolved here when it says auto.

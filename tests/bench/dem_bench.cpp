@@ -242,9 +242,7 @@ int main(int argc, char** argv) {
     }
   }
   // The skin the production scene would use (ShearCell's rule), not the soft preparation's.
-  const double skin =
-      std::clamp(40 * scene.u0_mps * dem::ShearCell(scene, 1).scene().dt_s,
-                 0.1 * scene.smallest_diameter_m(), 0.5 * scene.smallest_diameter_m());
+  const double skin = dem::shear_cell_skin_m(dem::ShearCell(scene, 1).scene());
   state.system.skin_m = skin_override > 0 ? skin_override : skin;
   if (tile_x > 1 || tile_y > 1) {
     state = tile(state, scene.length_m, scene.width_m, tile_x, tile_y);

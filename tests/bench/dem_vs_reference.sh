@@ -3,6 +3,7 @@
 # invocation (a benchmark, not a test: it prints figures and asserts nothing).
 #
 #   bash tests/bench/dem_vs_reference.sh [PRESET] [SCALE] [STEPS]     (default L2 paper 3000)
+#   REPEATS=5 bash tests/bench/dem_vs_reference.sh   (rounds, default 3)
 #   DEM_BENCH=build-native/dem_bench bash tests/bench/dem_vs_reference.sh   (another build, e.g.
 #   SEGSCALE_BUILD_DIR=build-native SEGSCALE_NATIVE=ON bash deploy/setup.sh)
 #
@@ -13,30 +14,51 @@
 # one core. Differences in the references' scene, stated so the ratio is read fairly: their lid
 # moves at u0 with a fixed height (segscale's lid also balances p0*A, a negligible cost), and
 # they have no backing planes behind the wall layers. Same particles, skin, dt and law.
+# The three codes run in turn, REPEATS rounds (segscale from the same prepared cell each
+# round), so that the machine's slow spells fall on all of them: each code's median and best
+# rate, and the ratios of the medians and of the bests, which read the same on a quiet machine.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 preset=${1:-L2}
 scale=${2:-paper}
 steps=${3:-3000}
+repeats=${REPEATS:-3}
 SEGSCALE_REFERENCE=1 bash deploy/setup.sh >/dev/null
 work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
-
-echo "machine: $(lscpu | sed -n 's/^Model name: *//p'), $(nproc) cores; $(date -u +%F)"
-"${DEM_BENCH:-build/dem_bench}" --preset "$preset" --scale "$scale" --threads 1,2 --steps "$steps" \
-  --warmup 1000 --reference-dir "$work" | tee "$work/segscale.txt"
-ours=$(awk '$1 == 1 {print $3}' "$work/segscale.txt")
-ours2=$(awk '$1 == 2 {print $3}' "$work/segscale.txt")
 
 rate() {  # particle-steps/s from a LAMMPS-family "Loop time of T on P procs for N steps with M atoms"
   sed -n 's/^Loop time of \([0-9.e+-]*\) on .* for \([0-9]*\) steps with \([0-9]*\) atoms.*/\1 \2 \3/p' "$1" |
     awk '{printf "%.4g", $2 * $3 / $1}'
 }
-(cd "$work" && liggghts -in in.liggghts -log none > liggghts.out 2>&1) || { tail "$work/liggghts.out"; exit 1; }
-(cd "$work" && lmp -in in.lammps -log none > lammps.out 2>&1) || { tail "$work/lammps.out"; exit 1; }
-lig=$(rate "$work/liggghts.out")
-lmp=$(rate "$work/lammps.out")
-printf '\n%-28s %s\n' "code (1 core)" "particle-steps/s"
-printf '%-28s %s\n' "segscale" "$ours" "LIGGGHTS 3.8 hooke/stiffness" "$lig" "LAMMPS gran/hooke/history" "$lmp"
-awk -v a="$ours" -v b="$lig" -v c="$lmp" -v d="$ours2" 'BEGIN {
-  printf "\nsegscale / LIGGGHTS = %.2f, segscale / LAMMPS = %.2f, segscale 2 threads / 1 thread = %.2f\n", a / b, a / c, d / a }'
+echo "machine: $(lscpu | sed -n 's/^Model name: *//p'), $(nproc) cores; $(date -u +%F)"
+: > "$work/rates.txt"
+for r in $(seq "$repeats"); do
+  ref=()
+  [ "$r" = 1 ] && ref=(--reference-dir "$work")
+  "${DEM_BENCH:-build/dem_bench}" --preset "$preset" --scale "$scale" --threads 1,2 --steps "$steps" \
+    --warmup 1000 --prepared "$work/prepared.snap" "${ref[@]}" > "$work/segscale.txt"
+  [ "$r" = 1 ] && cat "$work/segscale.txt"
+  (cd "$work" && liggghts -in in.liggghts -log none > liggghts.out 2>&1) || { tail "$work/liggghts.out"; exit 1; }
+  (cd "$work" && lmp -in in.lammps -log none > lammps.out 2>&1) || { tail "$work/lammps.out"; exit 1; }
+  printf '%s %s %s %s\n' "$(awk '$1 == 1 {print $3}' "$work/segscale.txt")" \
+    "$(awk '$1 == 2 {print $3}' "$work/segscale.txt")" "$(rate "$work/liggghts.out")" \
+    "$(rate "$work/lammps.out")" >> "$work/rates.txt"
+done
+printf '\n%-6s %-18s %-18s %-18s %s\n' round "segscale 1 thread" "segscale 2 threads" \
+  "LIGGGHTS 3.8 (1)" "LAMMPS (1)"
+awk '{printf "%-6d %-18s %-18s %-18s %s\n", NR, $1, $2, $3, $4}' "$work/rates.txt"
+# Median and best per column, then the ratios.
+awk '
+  { for (c = 1; c <= 4; ++c) v[c, NR] = $c }
+  END {
+    n = NR
+    for (c = 1; c <= 4; ++c) {
+      for (i = 1; i <= n; ++i) a[i] = v[c, i]
+      for (i = 1; i <= n; ++i) for (j = i + 1; j <= n; ++j) if (a[j] < a[i]) { t = a[i]; a[i] = a[j]; a[j] = t }
+      med[c] = n % 2 ? a[(n + 1) / 2] : (a[n / 2] + a[n / 2 + 1]) / 2
+      best[c] = a[n]
+    }
+    printf "%-6s %-18.4g %-18.4g %-18.4g %.4g\n%-6s %-18.4g %-18.4g %-18.4g %.4g\n", "median", med[1], med[2], med[3], med[4], "best", best[1], best[2], best[3], best[4]
+    printf "\nsegscale / LIGGGHTS = %.2f (medians), %.2f (bests); segscale / LAMMPS = %.2f, %.2f; 2 threads / 1 thread = %.2f, %.2f\n", med[1] / med[3], best[1] / best[3], med[1] / med[4], best[1] / best[4], med[2] / med[1], best[2] / best[1]
+  }' "$work/rates.txt"
