@@ -87,9 +87,9 @@ template <bool kTangential>
 // The touching pairs of a run of list rows, gathered into contiguous arrays (one thread's
 // scratch, inside System::batch_): the pair loop runs the contact law over them as one loop
 // with no branches and no indirection, which the compiler vectorises (two contacts per
-// instruction with SSE2, four with AVX2) and the CPU overlaps, where one contact at a time
-// left it waiting on each contact's chain of square roots and divisions. kSize keeps the
-// arrays within L1.
+// instruction with SSE2, four with AVX2). One contact at a time, the CPU waited on each
+// contact's chain of square roots and divisions: inlining the law into that loop cut 14 % of
+// its instructions (callgrind) and none of its time. kSize keeps the arrays within L1.
 struct ContactBatch {
   static constexpr std::size_t kSize = 128;
   // clang-format off

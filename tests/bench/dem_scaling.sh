@@ -9,11 +9,14 @@ cd "$(dirname "$0")/../.."
 steps=${1:-2000}
 b=build/dem_bench
 export OMP_WAIT_POLICY=PASSIVE
+cache=$(mktemp -d)  # prepared cells, one per preset and scale (the tiles reuse the paper L2's)
+trap 'rm -rf "$cache"' EXIT
 echo "# $(nproc) cores, $(lscpu | sed -n 's/^Model name: *//p'), $(date -u +%F)"
 printf '%-22s %-10s %-16s %-14s %s\n' case particles particle_steps/s ns/particle-step bytes/particle
 run() {  # label, dem_bench arguments...
   local label=$1; shift
-  local out; out=$("$b" --threads 1 --steps "$steps" --warmup 500 "$@")
+  local snap; snap="$cache/$2_$4.snap"  # arguments start with --preset P --scale S
+  local out; out=$("$b" --threads 1 --steps "$steps" --warmup 500 --prepared "$snap" "$@")
   local n ps mem
   n=$(sed -n 's/^# [^:]*: \([0-9]*\) particles.*/\1/p' <<<"$out")
   ps=$(awk '$1 == 1 {print $3}' <<<"$out")

@@ -4,6 +4,7 @@
 #
 #   bash tests/bench/dem_vs_reference.sh [PRESET] [SCALE] [STEPS]     (default L2 paper 3000)
 #   REPEATS=5 bash tests/bench/dem_vs_reference.sh   (rounds, default 3)
+#   SKIN=0.00012 bash tests/bench/dem_vs_reference.sh  (another Verlet skin, m, for all three)
 #   DEM_BENCH=build-native/dem_bench bash tests/bench/dem_vs_reference.sh   (another build, e.g.
 #   SEGSCALE_BUILD_DIR=build-native SEGSCALE_NATIVE=ON bash deploy/setup.sh)
 #
@@ -36,6 +37,7 @@ echo "machine: $(lscpu | sed -n 's/^Model name: *//p'), $(nproc) cores; $(date -
 for r in $(seq "$repeats"); do
   ref=()
   [ "$r" = 1 ] && ref=(--reference-dir "$work")
+  [ -n "${SKIN:-}" ] && ref+=(--skin "$SKIN")
   "${DEM_BENCH:-build/dem_bench}" --preset "$preset" --scale "$scale" --threads 1,2 --steps "$steps" \
     --warmup 1000 --prepared "$work/prepared.snap" "${ref[@]}" > "$work/segscale.txt"
   [ "$r" = 1 ] && cat "$work/segscale.txt"

@@ -22,7 +22,7 @@ inline double dot(const Vec3& a, const Vec3& b) {
 //   fn: normal force magnitude (N); c_t: tangential dashpot (kg/s, m_eff included if needed).
 // Written without branches (each case computed on safe operands, then selected; a factor of
 // exactly 1 where a case does not apply, which leaves the value bit for bit) so that the pair
-// loop's batches vectorise: the sliding test alone mispredicted on a random third of contacts.
+// loop's batches vectorise (GCC will not vectorise a loop with a branch left in it).
 inline Vec3 tangential_force_n(Vec3& xi, const Vec3& n, const Vec3& vt, double dt_s, double kt_npm,
                                double c_t, double mu, double fn) {
   const double len0_sq = dot(xi, xi);
