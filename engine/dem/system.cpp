@@ -702,17 +702,16 @@ void System::compute_forces(PlaneForces* planes, double kick_h) {
     // and the scatter (histories back, forces added in list order: the sums, and so every result,
     // are bit for bit those of a loop that does it all per pair).
     using F = ContactBatch;
-    const ContactBatch cb(batch_[t], batch_idx_[t]);
-    const ContactBatch& a = cb;
+    const ContactBatch a(batch_[t], batch_idx_[t]);
     std::size_t n = 0;
     auto flush = [&] {
       if (pem)
-        batch_contacts<kTangential, true>(cb.base, n, law_, dt);
+        batch_contacts<kTangential, true>(a.base, n, law_, dt);
       else
-        batch_contacts<kTangential, false>(cb.base, n, law_, dt);
+        batch_contacts<kTangential, false>(a.base, n, law_, dt);
       for (std::size_t q = 0; q < n; ++q) {
-        const auto k = cb.k[q];
-        const auto i = std::size_t(cb.i[q]), j = std::size_t(cb.j[q]);
+        const auto k = a.k[q];
+        const auto i = std::size_t(a.i[q]), j = std::size_t(a.j[q]);
         const double ri = a[F::kRi][q], rj = a[F::kRj][q];
         const double fxi = a[F::kFx][q], fyi = a[F::kFy][q], fzi = a[F::kFz][q];
         const double cx = a[F::kCx][q], cy = a[F::kCy][q], cz = a[F::kCz][q];
@@ -751,7 +750,7 @@ void System::compute_forces(PlaneForces* planes, double kick_h) {
           continue;
         }
         const PairMotion m = pair_motion(p, i, j, ri, rj);
-        cb.k[n] = k, cb.i[n] = std::int32_t(i), cb.j[n] = std::int32_t(j);
+        a.k[n] = k, a.i[n] = std::int32_t(i), a.j[n] = std::int32_t(j);
         a[F::kDx][n] = dx, a[F::kDy][n] = dy, a[F::kDz][n] = dz, a[F::kR2][n] = r2;
         a[F::kRi][n] = ri, a[F::kRj][n] = rj, a[F::kImSum][n] = imi + p.inv_mass[j];
         a[F::kDvx][n] = m.dvx, a[F::kDvy][n] = m.dvy, a[F::kDvz][n] = m.dvz;
