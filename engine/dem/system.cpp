@@ -3,6 +3,7 @@
 #include <omp.h>
 
 #include <algorithm>
+#include <bit>
 #include <cmath>
 #include <limits>
 #include <numbers>
@@ -145,6 +146,47 @@ SEGSCALE_SIMD_CLONES void batch_contacts(double* __restrict a, std::size_t n, co
     a[F::kCx * S + q] = c[0], a[F::kCy * S + q] = c[1], a[F::kCz * S + q] = c[2];
     a[F::kOverlap * S + q] = (ri + rj - r) / (2 * std::min(ri, rj));
   }
+}
+
+// The distance test over list entries [k, ke) (owner[k] and partner[k] the pair), appending
+// each touching pair's index, separation and squared distance to the batch from slot n until it
+// is full. A separated pair's tangential history is zeroed. Returns the entry it stopped at.
+// Branch-free on the outcome: every entry is written to slot n and n moves on only for a
+// touching one. Fewer than one entry in ten touches in a sheared cell, yet the branch this
+// replaces cost more than the stores; and as a function of its own, with its arrays as
+// __restrict arguments, GCC keeps every pointer and n in registers.
+template <bool kTangential>
+std::int32_t find_touching(std::int32_t k, std::int32_t ke, const std::int32_t* __restrict owner,
+                           const std::int32_t* __restrict partner, const double* __restrict x,
+                           const double* __restrict y, const double* __restrict z,
+                           const double* __restrict rad, double L, double W, double* __restrict hx,
+                           double* __restrict hy, double* __restrict hz, double* __restrict a,
+                           std::int32_t* __restrict idx, std::size_t& n_io) {
+  using F = ContactBatch;
+  constexpr std::size_t S = F::kSize;
+  std::size_t n = n_io;
+  for (; k < ke && n < S; ++k) {
+    const auto i = std::size_t(owner[k]), j = std::size_t(partner[k]);
+    const double dx = min_image(x[i] - x[j], L);
+    const double dy = min_image(y[i] - y[j], W);
+    const double dz = z[i] - z[j];
+    const double rsum = rad[i] + rad[j];
+    const double r2 = dx * dx + dy * dy + dz * dz;
+    const bool touch = r2 < rsum * rsum;
+    idx[n] = k, idx[S + n] = std::int32_t(i), idx[2 * S + n] = std::int32_t(j);
+    a[F::kDx * S + n] = dx, a[F::kDy * S + n] = dy, a[F::kDz * S + n] = dz;
+    a[F::kR2 * S + n] = r2;
+    if constexpr (kTangential) {
+      // A mask, not a select, so that GCC does not turn it back into a branch.
+      const std::uint64_t keep = -std::uint64_t(touch);
+      hx[k] = std::bit_cast<double>(std::bit_cast<std::uint64_t>(hx[k]) & keep);
+      hy[k] = std::bit_cast<double>(std::bit_cast<std::uint64_t>(hy[k]) & keep);
+      hz[k] = std::bit_cast<double>(std::bit_cast<std::uint64_t>(hz[k]) & keep);
+    }
+    n += touch;
+  }
+  n_io = n;
+  return k;
 }
 
 // Adds a contact's force on the upper particle to every plane strictly between the centres.
@@ -358,7 +400,30 @@ void System::balance_ranges() {
   }
   spill_.resize(nt), plane_buf_.resize(nt), lid_idx_.resize(nt);
   batch_.resize(nt), batch_idx_.resize(nt);
+  index_entries();
   layer_sum_.resize(nt), layer_dev_.resize(nt);
+}
+
+void System::index_entries() {
+  const auto& nl = st_.list;
+  const std::size_t n = st_.p.size();
+  const std::size_t nt = bounds_.size() - 1;
+  runs_.assign(nt, {});
+  owner_.clear();
+  if (nl.start.size() != n + 1) return;  // no list yet
+  owner_.resize(nl.partner.size());
+  for (std::size_t i = 0; i < n; ++i)
+    std::fill(owner_.begin() + nl.start[i], owner_.begin() + nl.start[i + 1], std::int32_t(i));
+  for (std::size_t t = 0; t < nt; ++t) {
+    auto& r = runs_[t];
+    r.clear();
+    r.push_back(nl.start[bounds_[t]]);
+    for (std::size_t i = bounds_[t]; i < bounds_[t + 1]; ++i) {
+      if (fast_slot_.empty() || fast_slot_[i] < 0) continue;
+      r.push_back(nl.start[i]), r.push_back(nl.start[i + 1]);
+    }
+    r.push_back(nl.start[bounds_[t + 1]]);
+  }
 }
 
 void System::set_threads(int n) {
@@ -697,14 +762,24 @@ void System::compute_forces(PlaneForces* planes, double kick_h) {
     }
     const std::size_t own = e - b;
     double mo = 0;
-    // Three passes per batch of touching pairs: the distance test over the list entries with
-    // the touching pairs' inputs gathered (below), the contact law (batch_contacts, vectorised),
-    // and the scatter (histories back, forces added in list order: the sums, and so every result,
-    // are bit for bit those of a loop that does it all per pair).
+    // Four passes per batch of touching pairs: the distance test over the list entries
+    // (find_touching, below), the gather of the touching pairs' other inputs, the contact law
+    // (batch_contacts, vectorised), and the scatter (histories back, forces added in list order:
+    // the sums, and so every result, are bit for bit those of a loop that does it all per pair).
     using F = ContactBatch;
     const ContactBatch a(batch_[t], batch_idx_[t]);
-    std::size_t n = 0;
-    auto flush = [&] {
+    auto flush = [&](std::size_t n) {
+      for (std::size_t q = 0; q < n; ++q) {
+        const auto k = a.k[q];
+        const auto i = std::size_t(a.i[q]), j = std::size_t(a.j[q]);
+        const double ri = p.radius[i], rj = p.radius[j];
+        const PairMotion m = pair_motion(p, i, j, ri, rj);
+        a[F::kRi][q] = ri, a[F::kRj][q] = rj, a[F::kImSum][q] = p.inv_mass[i] + p.inv_mass[j];
+        a[F::kDvx][q] = m.dvx, a[F::kDvy][q] = m.dvy, a[F::kDvz][q] = m.dvz;
+        a[F::kOx][q] = m.ox, a[F::kOy][q] = m.oy, a[F::kOz][q] = m.oz;
+        if constexpr (kTangential)
+          a[F::kHx][q] = nl.hx[k], a[F::kHy][q] = nl.hy[k], a[F::kHz][q] = nl.hz[k];
+      }
       if (pem)
         batch_contacts<kTangential, true>(a.base, n, law_, dt);
       else
@@ -729,38 +804,21 @@ void System::compute_forces(PlaneForces* planes, double kick_h) {
         }
         if (np) add_to_planes(*planes, pfx, pfz, p.z[i], p.z[j], fxi, fzi);
       }
-      n = 0;
     };
-    // The distance test for every list entry; a touching pair's inputs go to the batch. (A
-    // branch-free version, every entry written and only a touching one kept, measured 20 %
-    // slower: the stores of the separated pairs cost more than the mispredictions.)
-    for (std::size_t i = b; i < e; ++i) {
-      if (fslot && fslot[i] >= 0) continue;  // a sub-stepped particle's row: advance_fast()
-      const double xi = p.x[i], yi = p.y[i], zi = p.z[i], ri = p.radius[i];
-      const double imi = p.inv_mass[i];
-      for (auto k = nl.start[i]; k < nl.start[i + 1]; ++k) {
-        const std::size_t j = std::size_t(nl.partner[k]);
-        const double dx = min_image(xi - p.x[j], L);
-        const double dy = min_image(yi - p.y[j], W);
-        const double dz = zi - p.z[j];
-        const double rj = p.radius[j], rsum = ri + rj;
-        const double r2 = dx * dx + dy * dy + dz * dz;
-        if (r2 >= rsum * rsum) {
-          if constexpr (kTangential) nl.hx[k] = nl.hy[k] = nl.hz[k] = 0;
-          continue;
-        }
-        const PairMotion m = pair_motion(p, i, j, ri, rj);
-        a.k[n] = k, a.i[n] = std::int32_t(i), a.j[n] = std::int32_t(j);
-        a[F::kDx][n] = dx, a[F::kDy][n] = dy, a[F::kDz][n] = dz, a[F::kR2][n] = r2;
-        a[F::kRi][n] = ri, a[F::kRj][n] = rj, a[F::kImSum][n] = imi + p.inv_mass[j];
-        a[F::kDvx][n] = m.dvx, a[F::kDvy][n] = m.dvy, a[F::kDvz][n] = m.dvz;
-        a[F::kOx][n] = m.ox, a[F::kOy][n] = m.oy, a[F::kOz][n] = m.oz;
-        if constexpr (kTangential)
-          a[F::kHx][n] = nl.hx[k], a[F::kHy][n] = nl.hy[k], a[F::kHz][n] = nl.hz[k];
-        if (++n == F::kSize) flush();
+    // Entry by entry, not row by row: rows are a few entries long, and the end of each was a
+    // mispredicted branch.
+    const auto& runs = runs_[t];
+    std::size_t n = 0;
+    double *hx = nl.hx.data(), *hy = nl.hy.data(), *hz = nl.hz.data();
+    for (std::size_t r = 0; r + 1 < runs.size(); r += 2) {
+      for (auto k = runs[r]; k < runs[r + 1];) {
+        k = find_touching<kTangential>(k, runs[r + 1], owner_.data(), nl.partner.data(), p.x.data(),
+                                       p.y.data(), p.z.data(), p.radius.data(), L, W, hx, hy, hz,
+                                       a.base, a.k, n);
+        if (n == F::kSize) flush(n), n = 0;
       }
     }
-    flush();
+    flush(n);
     max_overlap_[t] = mo;
   });
   for (int u = 1; u < nt && planes; ++u) {

@@ -152,6 +152,7 @@ class System {
   bool needs_rebuild();
   void assign_layers();
   void balance_ranges();
+  void index_entries();  // owner_ and runs_ for the current list and ranges
   void permute(const std::vector<std::int32_t>& perm);
   // Forces at the current positions; kick_h != 0 also gives each free particle (not
   // sub-stepped) the half kick v += kick_h F / m, w += kick_h T / I with its final force.
@@ -199,6 +200,11 @@ class System {
   // Per thread: the pair loop's batch of touching pairs (ContactBatch in system.cpp).
   std::vector<std::vector<double>> batch_;
   std::vector<std::vector<std::int32_t>> batch_idx_;
+  // Per list entry: the particle whose row it is in (so that the pair loop runs over entries,
+  // not rows); per thread: its runs of entries [runs_[t][2q], runs_[t][2q+1]), which are its
+  // rows less a sub-stepped particle's. Both rebuilt with the ranges.
+  std::vector<std::int32_t> owner_;
+  std::vector<std::vector<std::int32_t>> runs_;
   // Sub-stepped particles (multiple time stepping), in index order; derived from the roles.
   int substeps_ = 1;
   std::vector<std::int32_t> fast_;
