@@ -85,7 +85,7 @@ template <bool kTangential>
   }
 }
 
-// The touching pairs of a run of list rows, gathered into contiguous arrays (one thread's
+// The touching pairs of a run of list rows, gathered into contiguous arrays (one range's
 // scratch, inside System::batch_): the pair loop runs the contact law over them as one loop
 // with no branches and no indirection, which the compiler vectorises (two contacts per
 // instruction with SSE2, four with AVX2). One contact at a time, the CPU waited on each
@@ -280,7 +280,7 @@ bool System::needs_rebuild() {
   const std::size_t n = st_.p.size();
   if (n == 0) return false;
   const std::size_t nl = layer_n_.size();
-  // Per-thread partials combined in thread order: the same bits for a given thread count.
+  // Per-range partials combined in range order: the same bits for a given thread count.
   auto& sum = layer_sum_[0];
   auto& md = layer_dev_[0];
   for (std::size_t t = 1; t < layer_sum_.size(); ++t) {
@@ -366,7 +366,7 @@ void System::assign_layers() {
 
 void System::balance_ranges() {
   const std::size_t n = st_.p.size();
-  const auto nt = std::size_t(threads_);
+  const auto nt = std::size_t(ranges_);
   bounds_.assign(nt + 1, n);
   bounds_[0] = 0;
   const auto& nl = st_.list;
@@ -428,18 +428,45 @@ void System::index_entries() {
 
 void System::set_threads(int n) {
   threads_ = n < 1 ? 1 : n;
+  ranges_ = threads_ == 1 ? 1 : kRangesPerThread * threads_;
+  claims_ = std::make_unique<std::atomic<std::uint64_t>[]>(std::size_t(threads_));
   balance_ranges();
 }
 
 template <class F>
 void System::for_ranges(F&& f) {
-  const int nt = threads_;
+  const int nr = ranges_, nt = threads_;
   if (nt <= 1) {
-    f(0, std::size_t(0), st_.p.size());
+    for (int t = 0; t < nr; ++t) f(t, bounds_[t], bounds_[t + 1]);
     return;
   }
-#pragma omp parallel for schedule(static, 1) num_threads(nt)
-  for (int t = 0; t < nt; ++t) f(t, bounds_[t], bounds_[t + 1]);
+  for (int q = 0; q < nt; ++q) {
+    const auto front = std::uint64_t(nr * q / nt), end = std::uint64_t(nr * (q + 1) / nt);
+    claims_[std::size_t(q)].store(front | end << 32, std::memory_order_relaxed);
+  }
+  // Takes range `front` (from_front) or `end - 1` off thread q's block; -1 when it is empty.
+  auto claim = [this](int q, bool from_front) {
+    auto& c = claims_[std::size_t(q)];
+    std::uint64_t w = c.load(std::memory_order_relaxed);
+    for (;;) {
+      const std::uint64_t front = w & 0xffffffffu, end = w >> 32;
+      if (front >= end) return -1;
+      const std::uint64_t next = from_front ? (front + 1) | end << 32 : front | (end - 1) << 32;
+      if (c.compare_exchange_weak(w, next, std::memory_order_relaxed))
+        return int(from_front ? front : end - 1);
+    }
+  };
+#pragma omp parallel num_threads(nt)
+  {
+    const int q = omp_get_thread_num(), got = omp_get_num_threads();
+    for (int t; (t = claim(q, true)) >= 0;) f(t, bounds_[t], bounds_[t + 1]);
+    // Then the others' blocks, the next thread's first (and any block of a thread OpenMP did
+    // not start: got may be below nt).
+    for (int u = 1; u < nt; ++u) {
+      const int o = (q + u) % nt;
+      for (int t; (t = claim(o, o >= got)) >= 0;) f(t, bounds_[t], bounds_[t + 1]);
+    }
+  }
 }
 
 void System::permute(const std::vector<std::int32_t>& perm) {
@@ -729,7 +756,7 @@ template <bool kTangential>
 void System::compute_forces(PlaneForces* planes, double kick_h) {
   auto& p = st_.p;
   auto& nl = st_.list;
-  const int nt = threads_;
+  const int nt = ranges_;
   const double kn = law_.kn_npm, gn = law_.gamma_n, dt = dt_s_;
   const bool pem = law_.per_effective_mass;
   const double L = length_m_, W = width_m_;
@@ -743,7 +770,7 @@ void System::compute_forces(PlaneForces* planes, double kick_h) {
   }
 
   // Half list: the pair (i, j) adds to j as well. Each range adds straight into the particles
-  // it owns, which it zeroes first (no other thread writes them directly), and spills the
+  // it owns, which it zeroes first (no other range writes them directly), and spills the
   // rest: with particles ordered by cell and a pair owned by its lower index, those are the
   // pairs reaching across the range's upper boundary, plus a big particle's.
   for_ranges([&](int t, std::size_t b, std::size_t e) {
@@ -827,7 +854,7 @@ void System::compute_forces(PlaneForces* planes, double kick_h) {
   }
   stats_.max_overlap_frac = *std::max_element(max_overlap_.begin(), max_overlap_.end());
 
-  // The spilled forces, added by their owners in thread order; then body forces, preparation
+  // The spilled forces, added by their owners in range order; then body forces, preparation
   // drag and the flat backing planes (frictionless: they only keep grains from slipping
   // through the gaps of the wall-particle layers).
   auto& lid = st_.lid;
@@ -881,7 +908,7 @@ void System::compute_forces(PlaneForces* planes, double kick_h) {
     lid_part_[t] = lid_fz;
   });
   lid.fz_n = 0;
-  for (double f : lid_part_) lid.fz_n += f;  // in thread order
+  for (double f : lid_part_) lid.fz_n += f;  // in range order
 }
 
 void System::step(PlaneForces* planes) {
@@ -904,7 +931,7 @@ void System::step(PlaneForces* planes) {
   // needs_rebuild), in one pass while the particle is in registers. Sub-stepped particles move
   // later, in advance_fast(), which needs the others' largest speed.
   const std::size_t nlay = layer_n_.size();
-  vmax_part_.assign(std::size_t(threads_), 0.0);
+  vmax_part_.assign(std::size_t(ranges_), 0.0);
   for_ranges([&](int t, std::size_t b, std::size_t e) {
     auto& sum = layer_sum_[t];
     auto& dev = layer_dev_[t];

@@ -14,7 +14,9 @@
 #pragma once
 
 #include <array>
+#include <atomic>
 #include <cstdint>
+#include <memory>
 #include <vector>
 
 #include "engine/dem/contact/tangential.h"
@@ -167,7 +169,8 @@ class System {
   void aggregate_fast();
   void finish_fast(PlaneForces* planes);
   bool fast_pairs_close(const std::vector<double>& md) const;
-  // Runs f(thread, begin, end) over the balanced particle ranges (bounds_), one per thread.
+  // Runs f(range, begin, end) over the balanced particle ranges (bounds_) on threads_ threads
+  // (see RangeClaims).
   template <class F>
   void for_ranges(F&& f);
 
@@ -178,30 +181,41 @@ class System {
   double gravity_;
   bool bottom_plane_;
   int threads_ = 1;
+  // Particle ranges: one on one thread, kRangesPerThread per thread on more. Every per-range
+  // buffer and every ordered reduction is per range, so results depend on the range count
+  // (and so the thread count) alone, never on which thread ran which range.
+  static constexpr int kRangesPerThread = 4;
+  int ranges_ = 1;
+  // Work stealing over the ranges: thread q owns a contiguous block of them and runs it from
+  // the front, then takes what is left of the others' from their back. The vCPUs of a shared
+  // machine do not run alike (one ran 40 % slower than the other for whole runs here), which
+  // no static split can follow; stealing whole ranges keeps each thread on its own particles
+  // (and caches) otherwise. One word per thread: its next range (low half) and end (high half).
+  std::unique_ptr<std::atomic<std::uint64_t>[]> claims_;
   bool reorder_ = false;
   ForceStats stats_;
   bool diverged_ = false;
-  // Thread t owns particles [bounds_[t], bounds_[t+1]), split so that each range holds about
+  // Range t is particles [bounds_[t], bounds_[t+1]), split so that each range holds about
   // the same number of list entries plus particles (the pair loop's and the integration's
-  // work), recomputed at each rebuild. A pair loop thread adds forces straight into the
-  // particles it owns and spills those on other threads' particles (the pairs across a range
-  // boundary: a few per cent) into spill_[t], which the owners add in thread order.
+  // work), recomputed at each rebuild. A pair loop range adds forces straight into the
+  // particles it owns and spills those on other ranges' particles (the pairs across a range
+  // boundary: a few per cent) into spill_[t], which the owners add in range order.
   std::vector<std::size_t> bounds_;
   struct Spill {
     std::int32_t j;
     double f[6];  // fx, fy, fz, tx, ty, tz
   };
   std::vector<std::vector<Spill>> spill_;
-  std::vector<std::vector<double>> plane_buf_;      // per thread: fx then fz of each plane
-  std::vector<double> max_overlap_, lid_part_;      // per thread
-  std::vector<std::vector<std::int32_t>> lid_idx_;  // per thread: the lid's particles it owns
+  std::vector<std::vector<double>> plane_buf_;      // per range: fx then fz of each plane
+  std::vector<double> max_overlap_, lid_part_;      // per range
+  std::vector<std::vector<std::int32_t>> lid_idx_;  // per range: the lid's particles it owns
   std::vector<std::vector<double>> permute_tmp_;    // per thread, reused at every rebuild
   std::vector<std::uint8_t> search_flags_;          // per particle, rebuilt at every rebuild
-  // Per thread: the pair loop's batch of touching pairs (ContactBatch in system.cpp).
+  // Per range: the pair loop's batch of touching pairs (ContactBatch in system.cpp).
   std::vector<std::vector<double>> batch_;
   std::vector<std::vector<std::int32_t>> batch_idx_;
   // Per list entry: the particle whose row it is in (so that the pair loop runs over entries,
-  // not rows); per thread: its runs of entries [runs_[t][2q], runs_[t][2q+1]), which are its
+  // not rows); per range: its runs of entries [runs_[t][2q], runs_[t][2q+1]), which are its
   // rows less a sub-stepped particle's. Both rebuilt with the ranges.
   std::vector<std::int32_t> owner_;
   std::vector<std::vector<std::int32_t>> runs_;
@@ -217,7 +231,7 @@ class System {
   std::vector<double> fast_planes_;            // fx then fz per plane at the end of the step
   PlaneForces* fast_planes_target_ = nullptr;
   double fast_lid_fz_ = 0, fast_overlap_ = 0, fast_vmax_ = 0, fast_reach_r_m_ = 0;
-  std::vector<double> vmax_part_;  // per thread: the largest squared speed of the others
+  std::vector<double> vmax_part_;  // per range: the largest squared speed of the others
   struct FastSaved {
     std::vector<double> kin;   // x y z vx vy vz wx wy wz fx fy fz tx ty tz per fast particle
     std::vector<double> hist;  // hx hy hz of their list rows
@@ -230,7 +244,7 @@ class System {
   std::vector<std::pair<std::int32_t, int>> big_;
   int lid_lo_ = 0, lid_hi_ = -1;  // geometric layers the lid's particles sit in
   std::vector<int> layer_n_;
-  // Per thread, per layer: the sum of streamwise drifts and the largest squared deviation from
+  // Per range, per layer: the sum of streamwise drifts and the largest squared deviation from
   // the predicted drift, measured while the particles are moved (one pass, no second read).
   std::vector<std::vector<double>> layer_sum_, layer_dev_;
   std::vector<double> layer_pred_;  // the drift each layer's deviations are measured against

@@ -5,6 +5,7 @@
 #include "engine/dem/system.h"
 
 #include <gtest/gtest.h>
+#include <omp.h>
 
 #include <array>
 #include <cmath>
@@ -224,7 +225,9 @@ TEST(History, NoTangentialHistoryWithoutFriction) {
 }
 
 TEST(Determinism, SameStateSameThreadsSameBits) {
-  auto run = [](int threads) {
+  // serial: OpenMP may start no second thread (max-active-levels 0), so one thread runs every
+  // range in order, where two threads take ranges from each other as each gets ahead.
+  auto run = [](int threads, bool serial = false) {
     std::mt19937_64 rng(9);
     std::uniform_real_distribution<double> u(0, 1);
     Particles p;
@@ -233,13 +236,20 @@ TEST(Determinism, SameStateSameThreadsSameBits) {
     System s(p, 0.012, 0.012, law(12, true, 0.5), 1e-7, 9.81, true);
     s.set_threads(threads);
     s.initialise();
+    const int levels = omp_get_max_active_levels();
+    if (serial) omp_set_max_active_levels(0);
     for (int k = 0; k < 3000; ++k) s.step();
+    omp_set_max_active_levels(levels);
     return s.particles().z;
   };
-  // Bit for bit for a given thread count. Another thread count sums forces in another order,
-  // and a granular gas amplifies that rounding chaotically, so it is a different trajectory.
+  // Bit for bit for a given thread count, whichever thread ran which range. Another thread
+  // count sums forces in another order, and a granular gas amplifies that rounding
+  // chaotically, so it is a different trajectory.
   EXPECT_EQ(run(1), run(1));
-  EXPECT_EQ(run(2), run(2));
+  const auto two = run(2);
+  EXPECT_EQ(two, run(2));
+  EXPECT_EQ(two, run(2, true));
+  EXPECT_NE(two, run(1));  // else the last check could not tell a range from a thread
 }
 
 // The neighbour search right after a rebuild against all pairs: every pair closer than the
