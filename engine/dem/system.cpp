@@ -189,6 +189,81 @@ std::int32_t find_touching(std::int32_t k, std::int32_t ke, const std::int32_t* 
   return k;
 }
 
+// The opening half kick and the drift of particles [0, n) (the arrays start at the first):
+// v += h f / m, w += h T / I, x += dt v where free (System::free_) is 1; the others (walls, a
+// sub-stepped particle) keep their values. Branch-free selects over separate arrays, so that
+// GCC vectorises it (four particles per instruction with AVX2).
+SEGSCALE_SIMD_CLONES void kick_drift(
+    std::size_t n, double h, double dt, const double* __restrict free, const double* __restrict im,
+    const double* __restrict ii, const double* __restrict fx, const double* __restrict fy,
+    const double* __restrict fz, const double* __restrict tx, const double* __restrict ty,
+    const double* __restrict tz, double* __restrict vx, double* __restrict vy,
+    double* __restrict vz, double* __restrict wx, double* __restrict wy, double* __restrict wz,
+    double* __restrict x, double* __restrict y, double* __restrict z) {
+  for (std::size_t i = 0; i < n; ++i) {
+    const bool k = free[i] != 0;
+    const double m = im[i], q = ii[i];
+    const double ux = vx[i] + h * fx[i] * m, uy = vy[i] + h * fy[i] * m, uz = vz[i] + h * fz[i] * m;
+    wx[i] = k ? wx[i] + h * tx[i] * q : wx[i];
+    wy[i] = k ? wy[i] + h * ty[i] * q : wy[i];
+    wz[i] = k ? wz[i] + h * tz[i] * q : wz[i];
+    x[i] = k ? x[i] + dt * ux : x[i], y[i] = k ? y[i] + dt * uy : y[i];
+    z[i] = k ? z[i] + dt * uz : z[i];
+    vx[i] = k ? ux : vx[i], vy[i] = k ? uy : vy[i], vz[i] = k ? uz : vz[i];
+  }
+}
+
+// What the force pass adds to a free particle besides its contacts, and the closing half kick.
+struct BodyForces {
+  double gravity_mps2, drag_per_s, kn_npm, gamma_n;
+  bool per_effective_mass;  // the dashpot against a plane is gamma_n m, else gamma_n
+  bool bottom_plane, lid_plane;
+  double lid_plane_z_m, lid_vz_mps;
+  double kick_h_s;  // 0: no kick
+};
+
+// For particles [0, n) where free is 1 (the arrays start at the first): gravity, the drag (if
+// kDrag), the flat backing planes (the bottom one at z = 0 and the lid's; frictionless:
+// they only keep grains from slipping through the gaps of the wall-particle layers), and the
+// closing half kick with the final force. Each free particle's push on the lid's plane goes
+// to lid_f (0 elsewhere). The same operations in the same order as one particle at a time,
+// as selects, so that GCC vectorises it.
+template <bool kDrag>
+SEGSCALE_SIMD_CLONES void body_forces_kick(
+    std::size_t n, const BodyForces& bf, const double* __restrict free,
+    const double* __restrict mass, const double* __restrict rad, const double* __restrict im,
+    const double* __restrict ii, const double* __restrict z, double* __restrict vx,
+    double* __restrict vy, double* __restrict vz, double* __restrict wx, double* __restrict wy,
+    double* __restrict wz, double* __restrict fx, double* __restrict fy, double* __restrict fz,
+    const double* __restrict tx, const double* __restrict ty, const double* __restrict tz,
+    double* __restrict lid_f) {
+  // Locals, not the struct's members: loads of those in the loop keep GCC from vectorising it.
+  const double g = bf.gravity_mps2, drag = bf.drag_per_s, kn = bf.kn_npm, gn = bf.gamma_n;
+  const double pem = bf.per_effective_mass ? 1.0 : 0.0, zl = bf.lid_plane_z_m, vl = bf.lid_vz_mps;
+  const double h = bf.kick_h_s;
+  const bool bottom_plane = bf.bottom_plane, lid_plane = bf.lid_plane, kick = h != 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    const bool k = free[i] != 0;
+    const double m = mass[i], r = rad[i], zi = z[i], vzi = vz[i];
+    double gx = fx[i], gy = fy[i], gz = fz[i] - m * g;
+    if constexpr (kDrag) gx -= m * drag * vx[i], gy -= m * drag * vy[i], gz -= m * drag * vzi;
+    const double cn = pem != 0 ? gn * m : gn;
+    const bool bottom = bottom_plane & (zi < r);  // & not &&: no branch
+    gz = bottom ? gz + normal_force_n(r - zi, vzi, kn, cn) : gz;
+    const bool top = lid_plane & (zi + r > zl);
+    const double fl = normal_force_n(zi + r - zl, -(vzi - vl), kn, cn);
+    gz = top ? gz - fl : gz;
+    lid_f[i] = k & top ? fl : 0.0;
+    fx[i] = k ? gx : fx[i], fy[i] = k ? gy : fy[i], fz[i] = k ? gz : fz[i];
+    const bool kk = k & kick;
+    const double a = im[i], q = ii[i];
+    vx[i] = kk ? vx[i] + h * gx * a : vx[i], vy[i] = kk ? vy[i] + h * gy * a : vy[i];
+    vz[i] = kk ? vzi + h * gz * a : vzi;
+    wx[i] = kk ? wx[i] + h * tx[i] * q : wx[i], wy[i] = kk ? wy[i] + h * ty[i] * q : wy[i];
+    wz[i] = kk ? wz[i] + h * tz[i] * q : wz[i];
+  }
+}
+
 // Adds a contact's force on the upper particle to every plane strictly between the centres.
 inline void add_to_planes(const PlaneForces& planes, double* pfx, double* pfz, double zi, double zj,
                           double fxi, double fzi) {
@@ -400,14 +475,26 @@ void System::balance_ranges() {
   }
   spill_.resize(nt), plane_buf_.resize(nt), lid_idx_.resize(nt);
   batch_.resize(nt), batch_idx_.resize(nt);
-  index_entries();
+  index_ranges();
   layer_sum_.resize(nt), layer_dev_.resize(nt);
 }
 
-void System::index_entries() {
+void System::index_ranges() {
   const auto& nl = st_.list;
-  const std::size_t n = st_.p.size();
+  const auto& p = st_.p;
+  const std::size_t n = p.size();
   const std::size_t nt = bounds_.size() - 1;
+  free_.resize(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    const bool fast = !fast_slot_.empty() && fast_slot_[i] >= 0;
+    free_[i] = !is_wall(p.role[i]) && !fast ? 1.0 : 0.0;
+  }
+  for (std::size_t t = 0; t < nt; ++t) {
+    lid_idx_[t].clear();
+    for (std::size_t i = bounds_[t]; i < bounds_[t + 1]; ++i) {
+      if (p.role[i] == Role::kTopWall) lid_idx_[t].push_back(std::int32_t(i));
+    }
+  }
   runs_.assign(nt, {});
   owner_.clear();
   if (nl.start.size() != n + 1) return;  // no list yet
@@ -763,7 +850,6 @@ void System::compute_forces(PlaneForces* planes, double kick_h) {
   const std::size_t np = planes ? planes->fz_n.size() : 0;
   max_overlap_.assign(nt, 0.0);
   lid_part_.assign(nt, 0.0);
-  const std::int32_t* fslot = fast_.empty() ? nullptr : fast_slot_.data();
   if (planes) {
     std::fill(planes->fx_n.begin(), planes->fx_n.end(), 0.0);
     std::fill(planes->fz_n.begin(), planes->fz_n.end(), 0.0);
@@ -860,6 +946,8 @@ void System::compute_forces(PlaneForces* planes, double kick_h) {
   auto& lid = st_.lid;
   const double plane_top = lid.ref_z_m + lid.plane_offset_m;
   const double drag = st_.drag_tau_s > 0 ? 1.0 / st_.drag_tau_s : 0.0;
+  const BodyForces bf{gravity_,      drag,        kn,        gn,         pem,
+                      bottom_plane_, lid.enabled, plane_top, lid.vz_mps, kick_h};
   for_ranges([&](int t, std::size_t b, std::size_t e) {
     auto apply = [&](const std::vector<Spill>& spills) {
       for (const Spill& sp : spills) {
@@ -873,36 +961,25 @@ void System::compute_forces(PlaneForces* planes, double kick_h) {
       if (u != t) apply(spill_[u]);
     }
     apply(fast_spill_);  // the sub-stepped particles' pairs, averaged over the step
+    // The lid's force: its particles' contact forces and the grains' pushes on its plane,
+    // added in index order.
     double lid_fz = 0;
-    auto& lid_idx = lid_idx_[t];  // the lid's particles, whose speed step() sets after this
-    lid_idx.clear();
-    for (std::size_t i = b; i < e; ++i) {
-      if (fslot && fslot[i] >= 0) continue;  // its forces come from its last sub-step
-      if (p.role[i] == Role::kTopWall) {
-        lid_fz += p.fz[i];
-        lid_idx.push_back(std::int32_t(i));
-        continue;
-      }
-      if (p.role[i] == Role::kBottomWall) continue;
-      const double m = p.mass[i], r = p.radius[i];
-      p.fz[i] -= m * gravity_;
-      if (drag > 0) {
-        p.fx[i] -= m * drag * p.vx[i], p.fy[i] -= m * drag * p.vy[i];
-        p.fz[i] -= m * drag * p.vz[i];
-      }
-      const double c = pem ? gn * m : gn;
-      if (bottom_plane_ && p.z[i] < r) p.fz[i] += normal_force_n(r - p.z[i], p.vz[i], kn, c);
-      if (lid.enabled && p.z[i] + r > plane_top) {
-        const double f = normal_force_n(p.z[i] + r - plane_top, -(p.vz[i] - lid.vz_mps), kn, c);
-        p.fz[i] -= f;
-        lid_fz += f;
-      }
-      if (kick_h != 0) {  // the step's closing half kick, while the particle is in cache
-        const double im = p.inv_mass[i], ii = p.inv_inertia[i];
-        p.vx[i] += kick_h * p.fx[i] * im, p.vy[i] += kick_h * p.fy[i] * im;
-        p.vz[i] += kick_h * p.fz[i] * im;
-        p.wx[i] += kick_h * p.tx[i] * ii, p.wy[i] += kick_h * p.ty[i] * ii;
-        p.wz[i] += kick_h * p.tz[i] * ii;
+    constexpr std::size_t kBlock = 256;
+    std::array<double, kBlock> lid_f;
+    const auto& lid_idx = lid_idx_[t];
+    std::size_t li = 0;
+    for (std::size_t c = b; c < e; c += kBlock) {
+      const std::size_t ce = std::min(e, c + kBlock);
+      (drag > 0 ? body_forces_kick<true>
+                : body_forces_kick<false>)(ce - c, bf, &free_[c], &p.mass[c], &p.radius[c],
+                                           &p.inv_mass[c], &p.inv_inertia[c], &p.z[c], &p.vx[c],
+                                           &p.vy[c], &p.vz[c], &p.wx[c], &p.wy[c], &p.wz[c],
+                                           &p.fx[c], &p.fy[c], &p.fz[c], &p.tx[c], &p.ty[c],
+                                           &p.tz[c], lid_f.data());
+      for (; li < lid_idx.size() && std::size_t(lid_idx[li]) < ce; ++li)
+        lid_f[std::size_t(lid_idx[li]) - c] = p.fz[std::size_t(lid_idx[li])];
+      for (std::size_t i = 0; i < ce - c; ++i) {
+        if (lid_f[i] != 0) lid_fz += lid_f[i];  // a zero would not change the sum
       }
     }
     lid_part_[t] = lid_fz;
@@ -939,37 +1016,42 @@ void System::step(PlaneForces* planes) {
     double v2max = 0;
     std::int32_t la = -1;  // the layer of the particles just passed, and its running values
     double lsum = 0, ldev = 0, lpred = 0;
-    for (std::size_t i = b; i < e; ++i) {
-      const double im = p.inv_mass[i];
-      if (fslot && fslot[i] >= 0) {
-        // moved by advance_fast()
-      } else if (im != 0) {
-        p.vx[i] += h * p.fx[i] * im, p.vy[i] += h * p.fy[i] * im, p.vz[i] += h * p.fz[i] * im;
-        const double ii = p.inv_inertia[i];
-        p.wx[i] += h * p.tx[i] * ii, p.wy[i] += h * p.ty[i] * ii, p.wz[i] += h * p.tz[i] * ii;
-        p.x[i] += dt * p.vx[i], p.y[i] += dt * p.vy[i], p.z[i] += dt * p.vz[i];
-      } else if (p.role[i] == Role::kTopWall && lid.enabled) {
+    // In blocks that stay in L1 between the vectorised kick and drift and the scalar pass after.
+    constexpr std::size_t kBlock = 256;
+    const auto& lid_idx = lid_idx_[t];
+    std::size_t li = 0;
+    for (std::size_t c = b; c < e; c += kBlock) {
+      const std::size_t ce = std::min(e, c + kBlock);
+      kick_drift(ce - c, h, dt, &free_[c], &p.inv_mass[c], &p.inv_inertia[c], &p.fx[c], &p.fy[c],
+                 &p.fz[c], &p.tx[c], &p.ty[c], &p.tz[c], &p.vx[c], &p.vy[c], &p.vz[c], &p.wx[c],
+                 &p.wy[c], &p.wz[c], &p.x[c], &p.y[c], &p.z[c]);
+      for (; li < lid_idx.size() && std::size_t(lid_idx[li]) < ce; ++li) {
+        if (!lid.enabled) continue;
+        const auto i = std::size_t(lid_idx[li]);
         p.vx[i] = lid.vx_mps, p.vy[i] = 0, p.vz[i] = lid.vz_mps;
         p.x[i] += dt * lid.vx_mps, p.z[i] += dt * lid.vz_mps;
       }
-      if (fslot && fslot[i] < 0) {  // the partners' travel; its own is in its sub-steps
-        v2max = std::max(v2max, p.vx[i] * p.vx[i] + p.vy[i] * p.vy[i] + p.vz[i] * p.vz[i]);
+      for (std::size_t i = c; i < ce; ++i) {
+        if (fslot && fslot[i] < 0) {  // the partners' travel; its own is in its sub-steps
+          v2max = std::max(v2max, p.vx[i] * p.vx[i] + p.vy[i] * p.vy[i] + p.vz[i] * p.vz[i]);
+        }
+        // The layer's running sum and largest deviation stay in registers while the layer
+        // does not change (particles ordered by cell come layer by layer), instead of a load
+        // and a store through memory per particle; the sums add in the same order, so the
+        // same bits.
+        const auto a = layer_[i];
+        if (a != la) {
+          if (la >= 0) sum[std::size_t(la)] = lsum, dev[std::size_t(la)] = ldev;
+          la = a, lsum = sum[std::size_t(a)], ldev = dev[std::size_t(a)];
+          lpred = layer_pred_[std::size_t(a)];
+        }
+        const double ux = min_image(p.x[i] - st_.ref_x[i], L);
+        lsum += ux;
+        const double dx = ux - lpred;
+        const double dy = min_image(p.y[i] - st_.ref_y[i], W);
+        const double dz = p.z[i] - st_.ref_z[i];
+        ldev = std::max(ldev, dx * dx + dy * dy + dz * dz);
       }
-      // The layer's running sum and largest deviation stay in registers while the layer does
-      // not change (particles ordered by cell come layer by layer), instead of a load and a
-      // store through memory per particle; the sums add in the same order, so the same bits.
-      const auto a = layer_[i];
-      if (a != la) {
-        if (la >= 0) sum[std::size_t(la)] = lsum, dev[std::size_t(la)] = ldev;
-        la = a, lsum = sum[std::size_t(a)], ldev = dev[std::size_t(a)];
-        lpred = layer_pred_[std::size_t(a)];
-      }
-      const double ux = min_image(p.x[i] - st_.ref_x[i], L);
-      lsum += ux;
-      const double dx = ux - lpred;
-      const double dy = min_image(p.y[i] - st_.ref_y[i], W);
-      const double dz = p.z[i] - st_.ref_z[i];
-      ldev = std::max(ldev, dx * dx + dy * dy + dz * dz);
     }
     if (la >= 0) sum[std::size_t(la)] = lsum, dev[std::size_t(la)] = ldev;
     vmax_part_[std::size_t(t)] = v2max;

@@ -154,7 +154,7 @@ class System {
   bool needs_rebuild();
   void assign_layers();
   void balance_ranges();
-  void index_entries();  // owner_ and runs_ for the current list and ranges
+  void index_ranges();  // owner_, runs_, lid_idx_ and free_ for the current list and ranges
   void permute(const std::vector<std::int32_t>& perm);
   // Forces at the current positions; kick_h != 0 also gives each free particle (not
   // sub-stepped) the half kick v += kick_h F / m, w += kick_h T / I with its final force.
@@ -208,7 +208,7 @@ class System {
   std::vector<std::vector<Spill>> spill_;
   std::vector<std::vector<double>> plane_buf_;      // per range: fx then fz of each plane
   std::vector<double> max_overlap_, lid_part_;      // per range
-  std::vector<std::vector<std::int32_t>> lid_idx_;  // per range: the lid's particles it owns
+  std::vector<std::vector<std::int32_t>> lid_idx_;  // per range: the lid's particles, ascending
   std::vector<std::vector<double>> permute_tmp_;    // per thread, reused at every rebuild
   std::vector<std::uint8_t> search_flags_;          // per particle, rebuilt at every rebuild
   // Per range: the pair loop's batch of touching pairs (ContactBatch in system.cpp).
@@ -218,6 +218,9 @@ class System {
   // not rows); per range: its runs of entries [runs_[t][2q], runs_[t][2q+1]), which are its
   // rows less a sub-stepped particle's. Both rebuilt with the ranges.
   std::vector<std::int32_t> owner_;
+  // Per particle: 1 where step() kicks and drifts it, 0 for a wall (the lid's are moved by the
+  // lid) or a sub-stepped particle; a factor, so that the loop has no branch to vectorise.
+  std::vector<double> free_;
   std::vector<std::vector<std::int32_t>> runs_;
   // Sub-stepped particles (multiple time stepping), in index order; derived from the roles.
   int substeps_ = 1;

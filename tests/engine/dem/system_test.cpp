@@ -518,5 +518,56 @@ TEST(MultipleTimeStepping, FastIntruderNeverOutrunsTheList) {
   EXPECT_TRUE(bounce(100).diverged);
 }
 
+// The flat backing planes. A grain resting on the bottom plane under gravity settles where the
+// spring carries its weight, kn delta = m g: leapfrog's fixed point is that exactly, and the
+// dashpot (per effective mass, about ten decay times over the run) leaves 5e-5 of the start's
+// offset, so 1e-3 of delta (1.3e-10 m) is tolerance for rounding and that residue alone.
+TEST(BackingPlanes, GrainSettlesOnTheBottomPlaneUnderItsWeight) {
+  const double r = 1e-3, g = 9.81;
+  Particles p;
+  p.add(0.01, 0.01, r, r, kRho, Role::kBulk, 0);
+  const double m = p.mass[0];
+  ContactLaw l = law(1e5, true);
+  System s(p, 0.02, 0.02, l, 1e-7, g, true);
+  s.initialise();
+  for (int k = 0; k < 2000; ++k) s.step();
+  const double delta = m * g / l.kn_npm;
+  EXPECT_NEAR(s.particles().z[0], r - delta, 1e-3 * delta);
+  EXPECT_NEAR(s.particles().vz[0], 0, 1e-3 * delta / 2e-5);  // delta over a decay time
+}
+
+// The lid's force is its wall particles' contact forces plus every grain's push on its backing
+// plane. A grain touching both the lid's plane and one lid particle, undamped and frictionless,
+// with a lid too heavy to move within a step: after one step the lid feels kn times each
+// overlap (the pair's along its normal's z), recomputed here from the state the step left.
+// Both are about 1e-2 N; 1e-9 relative is rounding.
+TEST(BackingPlanes, LidFeelsItsParticlesAndItsPlane) {
+  const double r = 1e-3, rw = 5e-4;
+  Particles p;
+  p.add(0.01, 0.01, 0.01, r, kRho, Role::kBulk, 0);
+  const double reach = r + rw - 2e-6;  // the pair overlaps by 2e-6 m, 1e-4 m off the vertical
+  p.add(0.0101, 0.01, 0.01 + std::sqrt(reach * reach - 1e-8), rw, kRho, Role::kTopWall, 0);
+  System s(p, 0.02, 0.02, law(0, false), 1e-7, 0, false);
+  Lid lid;
+  lid.enabled = true;
+  lid.mass_kg = 1e6;
+  lid.ref_z_m = p.z[1];
+  lid.plane_offset_m = r - 3e-6 - (lid.ref_z_m - p.z[0]);  // the grain overlaps it by 3e-6 m
+  s.set_lid(lid);
+  s.initialise();
+  s.step();
+  const auto& q = s.particles();
+  std::size_t i = q.role[0] == Role::kBulk ? 0 : 1, w = 1 - i;  // rebuilds may reorder
+  const double kn = law(0, false).kn_npm;
+  const double plane = kn * (q.z[i] + r - (s.lid().ref_z_m + s.lid().plane_offset_m));
+  const double dx = q.x[w] - q.x[i], dz = q.z[w] - q.z[i];
+  const double d = std::hypot(dx, dz);
+  const double pair = kn * (r + rw - d) * dz / d;
+  ASSERT_GT(plane, 0);
+  ASSERT_GT(pair, 0);
+  EXPECT_NEAR(s.lid().fz_n, plane + pair, 1e-9 * (plane + pair));
+  EXPECT_NEAR(q.fz[i], -(plane + pair), 1e-9 * (plane + pair));
+}
+
 }  // namespace
 }  // namespace segscale::dem
