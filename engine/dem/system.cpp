@@ -758,6 +758,36 @@ void System::rebuild() {
         for (int oyv : oy) {
           const int y = absy ? oyv : wrap_cell(cy + oyv, ny);
           const double g2yz = prune ? g2z + gy[oyv + 1] * gy[oyv + 1] : 0;
+          if (by_cell && !big && !absx) {
+            // Reordered (cell_items is the identity): the row's cells that x-1, x, x+1 keep
+            // are runs of consecutive cells, and so of consecutive particles, each scanned as
+            // one run (a row of three cells is one loop, not three: a cell holds about two
+            // particles, and each loop's end was a mispredicted branch). Only the particles
+            // after i in its own cell, and every particle of a higher-numbered cell, have
+            // higher indices; the order of the entries is that of cell after cell.
+            const std::size_t row = (std::size_t(z) * ny + y) * nx;
+            std::int32_t k0 = 0, k1 = 0;  // the run being gathered
+            auto scan = [&] {
+              if (out.size() < m + std::size_t(k1 - k0)) out.resize(2 * (m + std::size_t(k1 - k0)));
+              for (std::int32_t k = k0; k < k1; ++k) {
+                if (flags[k] & 3) continue;  // a big or sub-stepped particle owns the pair
+                consider(out.data(), m, i, std::size_t(k));
+              }
+            };
+            for (int oxv : ox) {
+              const std::size_t c = row + std::size_t(wrap_cell(cx + oxv, nx));
+              if (c < c0) continue;
+              if (prune && g2yz + gx[oxv + 1] * gx[oxv + 1] > reach2) continue;
+              const std::int32_t a = c == c0 ? std::int32_t(i) + 1 : cell_start[c];
+              if (a != k1 || k1 == k0) {  // not the continuation of the run: a new one
+                scan();
+                k0 = a;
+              }
+              k1 = cell_start[c + 1];
+            }
+            scan();
+            continue;
+          }
           for (int oxv : ox) {
             const int x = absx ? oxv : wrap_cell(cx + oxv, nx);
             const std::size_t c = (std::size_t(z) * ny + y) * nx + x;
