@@ -14,21 +14,6 @@
 namespace segscale::dem {
 namespace {
 
-// Runs f(thread, begin, end) on `threads` threads over [0, n) split into equal contiguous
-// ranges. The split depends only on n and the thread count, which is what makes every
-// per-thread buffer and every ordered reduction in this file deterministic.
-// The ranges are virtual threads: OpenMP may run them on fewer real threads (or one) without
-// changing any result.
-template <class F>
-void parallel_ranges(int threads, std::size_t n, F&& f) {
-  if (threads <= 1) {
-    f(0, std::size_t(0), n);
-    return;
-  }
-#pragma omp parallel for schedule(static, 1) num_threads(threads)
-  for (int t = 0; t < threads; ++t) f(t, n * t / threads, n * (t + 1) / threads);
-}
-
 // The relative motion of a pair as its contact law needs it: v_i - v_j, and ri w_i + rj w_j
 // (whose cross product with the normal is the contact points' rotational velocity).
 struct PairMotion {
@@ -454,18 +439,23 @@ void System::balance_ranges() {
     // positions of the rebuild, which are part of the state, so a restored run splits alike.
     const auto& p = st_.p;
     std::vector<double> work(n + 1, 0.0);
-    for (std::size_t i = 0; i < n; ++i) {
-      double w = 2;
-      for (auto k = nl.start[i]; k < nl.start[i + 1]; ++k) {
-        const std::size_t j = std::size_t(nl.partner[k]);
-        const double dx = min_image(st_.ref_x[i] - st_.ref_x[j], length_m_);
-        const double dy = min_image(st_.ref_y[i] - st_.ref_y[j], width_m_);
-        const double dz = st_.ref_z[i] - st_.ref_z[j];
-        const double rs = p.radius[i] + p.radius[j];
-        w += dx * dx + dy * dy + dz * dz < rs * rs ? 6 : 1;
-      }
-      work[i + 1] = work[i] + w;
-    }
+    run_ranges(
+        16, [n](int t) { return n * std::size_t(t) / 16; },  // any split: the same
+        [&](int, std::size_t b, std::size_t e) {
+          for (std::size_t i = b; i < e; ++i) {
+            double w = 2;
+            for (auto k = nl.start[i]; k < nl.start[i + 1]; ++k) {
+              const std::size_t j = std::size_t(nl.partner[k]);
+              const double dx = min_image(st_.ref_x[i] - st_.ref_x[j], length_m_);
+              const double dy = min_image(st_.ref_y[i] - st_.ref_y[j], width_m_);
+              const double dz = st_.ref_z[i] - st_.ref_z[j];
+              const double rs = p.radius[i] + p.radius[j];
+              w += dx * dx + dy * dy + dz * dz < rs * rs ? 6 : 1;
+            }
+            work[i + 1] = w;
+          }
+        });
+    for (std::size_t i = 0; i < n; ++i) work[i + 1] += work[i];  // in index order
     std::size_t i = 0;
     for (std::size_t t = 1; t < nt; ++t) {
       const double target = work[n] * double(t) / double(nt);
@@ -499,8 +489,13 @@ void System::index_ranges() {
   owner_.clear();
   if (nl.start.size() != n + 1) return;  // no list yet
   owner_.resize(nl.partner.size());
-  for (std::size_t i = 0; i < n; ++i)
-    std::fill(owner_.begin() + nl.start[i], owner_.begin() + nl.start[i + 1], std::int32_t(i));
+  run_ranges(
+      16, [n](int t) { return n * std::size_t(t) / 16; },
+      [&](int, std::size_t b, std::size_t e) {
+        for (std::size_t i = b; i < e; ++i)
+          std::fill(owner_.begin() + nl.start[i], owner_.begin() + nl.start[i + 1],
+                    std::int32_t(i));
+      });
   for (std::size_t t = 0; t < nt; ++t) {
     auto& r = runs_[t];
     r.clear();
@@ -522,9 +517,15 @@ void System::set_threads(int n) {
 
 template <class F>
 void System::for_ranges(F&& f) {
-  const int nr = ranges_, nt = threads_;
+  run_ranges(
+      ranges_, [this](int t) { return bounds_[std::size_t(t)]; }, f);
+}
+
+template <class B, class F>
+void System::run_ranges(int nr, B&& begin, F&& f) {
+  const int nt = threads_;
   if (nt <= 1) {
-    for (int t = 0; t < nr; ++t) f(t, bounds_[t], bounds_[t + 1]);
+    for (int t = 0; t < nr; ++t) f(t, begin(t), begin(t + 1));
     return;
   }
   for (int q = 0; q < nt; ++q) {
@@ -546,12 +547,12 @@ void System::for_ranges(F&& f) {
 #pragma omp parallel num_threads(nt)
   {
     const int q = omp_get_thread_num(), got = omp_get_num_threads();
-    for (int t; (t = claim(q, true)) >= 0;) f(t, bounds_[t], bounds_[t + 1]);
+    for (int t; (t = claim(q, true)) >= 0;) f(t, begin(t), begin(t + 1));
     // Then the others' blocks, the next thread's first (and any block of a thread OpenMP did
     // not start: got may be below nt).
     for (int u = 1; u < nt; ++u) {
       const int o = (q + u) % nt;
-      for (int t; (t = claim(o, o >= got)) >= 0;) f(t, bounds_[t], bounds_[t + 1]);
+      for (int t; (t = claim(o, o >= got)) >= 0;) f(t, begin(t), begin(t + 1));
     }
   }
 }
@@ -685,8 +686,11 @@ void System::rebuild() {
   nl = NeighborList{};
   nl.start.assign(n + 1, 0);
   const bool hist = law_.has_tangential();
-  std::vector<std::vector<std::int32_t>> parts(std::max(1, threads_));
-  std::vector<std::size_t> part_begin(parts.size() + 1, n);
+  // The search runs over equal particle counts (its result, the list, is the same for any
+  // split), taken by work stealing like the step's loops.
+  const int nparts = ranges_;
+  auto part_begin = [n, nparts](int t) { return n * std::size_t(t) / std::size_t(nparts); };
+  auto parts = std::vector<std::vector<std::int32_t>>(std::size_t(nparts));
 
   // Offsets along one periodic axis covering +-reach cells, each distinct cell once.
   auto axis_offsets = [](int reach, int ncells, std::vector<int>& v) {
@@ -717,10 +721,9 @@ void System::rebuild() {
   axis_offsets(1, nx, ox1), axis_offsets(1, ny, oy1);
   // Each thread lists the partners of its own range of i; the ranges are then concatenated in
   // order, so the list is the same whatever the thread count.
-  parallel_ranges(threads_, n, [&](int t, std::size_t b, std::size_t e) {
-    auto& out = parts[t];
-    std::size_t m = 0;  // entries so far; out itself is longer (see consider)
-    part_begin[t] = b;
+  run_ranges(nparts, part_begin, [&](int t, std::size_t b, std::size_t e) {
+    auto& out = parts[std::size_t(t)];
+    std::size_t m = 0;          // entries so far; out itself is longer (see consider)
     std::vector<int> oxb, oyb;  // a big particle's wider offsets
     auto wrap_cell = [](int c, int nc) { return c < 0 ? c + nc : (c >= nc ? c - nc : c); };
     for (std::size_t i = b; i < e; ++i) {
@@ -829,7 +832,7 @@ void System::rebuild() {
   for (std::size_t t = 0; t < parts.size(); ++t) base[t] = total, total += parts[t].size();
   nl.partner.resize(total);
   nl.start[n] = std::int32_t(total);
-  parallel_ranges(threads_, n, [&](int t, std::size_t b, std::size_t e) {
+  run_ranges(nparts, part_begin, [&](int t, std::size_t b, std::size_t e) {
     for (std::size_t i = b; i < e; ++i) nl.start[i] += std::int32_t(base[t]);
     std::copy(parts[t].begin(), parts[t].end(), nl.partner.begin() + base[t]);
   });
@@ -842,7 +845,7 @@ void System::rebuild() {
       // changed owner; its history is then found under the other particle, with the sign
       // flipped (the elastic displacement of i relative to j is minus that of j relative to i).
       auto old_of = [&](std::int32_t i) { return perm.empty() ? i : perm[i]; };
-      parallel_ranges(threads_, n, [&](int, std::size_t ib, std::size_t ie) {
+      run_ranges(nparts, part_begin, [&](int, std::size_t ib, std::size_t ie) {
         for (std::size_t i = ib; i < ie; ++i) {
           const std::int32_t oi = old_of(std::int32_t(i));
           const auto ob = old.start[oi], oe = old.start[oi + 1];

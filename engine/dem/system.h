@@ -173,6 +173,10 @@ class System {
   // (see RangeClaims).
   template <class F>
   void for_ranges(F&& f);
+  // The same over nr ranges [begin(t), begin(t+1)), t < nr (for work whose result does not
+  // depend on the split, such as the neighbour search).
+  template <class B, class F>
+  void run_ranges(int nr, B&& begin, F&& f);
 
   SystemState st_;
   double length_m_, width_m_;
