@@ -1,0 +1,25 @@
+#!/usr/bin/env bash
+# dem_bench's own tools, which the performance figures rest on: --prepared FILE writes the
+# prepared cell on the first run and reads it on the next, and both runs end in the same state
+# (the state_hash column) for each thread count. Two runs in two processes, so this also checks
+# that a thread count gives the same bits from run to run (the threads take ranges from each
+# other as each gets ahead; the result must not depend on who ran which).
+#   dem_bench_prepared_test.sh DEM_BENCH
+set -euo pipefail
+bench=$1
+work=$(mktemp -d)
+trap 'rm -rf "$work"' EXIT
+args=(--scale quick --threads 1,2 --steps 60 --warmup 20 --prepared "$work/cell.snap")
+"$bench" "${args[@]}" > "$work/first.txt"
+test -s "$work/cell.snap" || { echo "FAIL: --prepared wrote no file"; exit 1; }
+grep -q "prepared cell read" "$work/first.txt" && { echo "FAIL: first run claims a cache"; exit 1; }
+"$bench" "${args[@]}" > "$work/second.txt"
+grep -q "prepared cell read from $work/cell.snap" "$work/second.txt" ||
+  { echo "FAIL: second run did not read the prepared cell"; cat "$work/second.txt"; exit 1; }
+hashes() { awk '$1 ~ /^[0-9]+$/ && NF == 6 { print $1, $6 }' "$1"; }
+a=$(hashes "$work/first.txt") b=$(hashes "$work/second.txt")
+[ "$(echo "$a" | wc -l)" = 2 ] || { echo "FAIL: expected two thread counts, got: $a"; exit 1; }
+echo "$a" | grep -qvE '^[12] [0-9a-f]{16}$' && { echo "FAIL: malformed hash line: $a"; exit 1; }
+[ "$a" = "$b" ] || { printf 'FAIL: state differs between runs\n%s\n--\n%s\n' "$a" "$b"; exit 1; }
+echo "ok: $a" | tr '\n' ' '
+echo
