@@ -170,7 +170,7 @@ class System {
   void finish_fast(PlaneForces* planes);
   bool fast_pairs_close(const std::vector<double>& md) const;
   // Runs f(range, begin, end) over the balanced particle ranges (bounds_) on threads_ threads
-  // (see RangeClaims).
+  // (work stealing: see claims_).
   template <class F>
   void for_ranges(F&& f);
   // The same over nr ranges [begin(t), begin(t+1)), t < nr (for work whose result does not
@@ -222,10 +222,11 @@ class System {
   // not rows); per range: its runs of entries [runs_[t][2q], runs_[t][2q+1]), which are its
   // rows less a sub-stepped particle's. Both rebuilt with the ranges.
   std::vector<std::int32_t> owner_;
-  // Per particle: 1 where step() kicks and drifts it, 0 for a wall (the lid's are moved by the
-  // lid) or a sub-stepped particle; a factor, so that the loop has no branch to vectorise.
-  std::vector<double> free_;
   std::vector<std::vector<std::int32_t>> runs_;
+  // Per particle: 1 where step() kicks and drifts it and the force pass adds its body forces,
+  // 0 for a wall (the lid's move with the lid) or a sub-stepped particle: a mask for selects,
+  // so that those loops have no branch and vectorise.
+  std::vector<double> free_;
   // Sub-stepped particles (multiple time stepping), in index order; derived from the roles.
   int substeps_ = 1;
   std::vector<std::int32_t> fast_;
