@@ -48,7 +48,8 @@ segscale_bench(dem_bench)
 target_link_libraries(dem_bench PRIVATE segscale_storage)  # --prepared keeps the prepared cell
 add_test(NAME bench.dem_bench_prepared
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/bench/dem_bench_prepared_test.sh $<TARGET_FILE:dem_bench>)
-set_tests_properties(bench.dem_bench_prepared PROPERTIES LABELS cli TIMEOUT 300)
+set_tests_properties(bench.dem_bench_prepared PROPERTIES LABELS cli TIMEOUT 300
+  ENVIRONMENT OMP_WAIT_POLICY=PASSIVE)
 segscale_bench(continuum_bench)
 segscale_bench(dem_error_bench)
 
