@@ -18,6 +18,8 @@
 # The three codes run in turn, REPEATS rounds (segscale from the same prepared cell each
 # round), so that the machine's slow spells fall on all of them: each code's median and best
 # rate, and the ratios of the medians and of the bests, which read the same on a quiet machine.
+# Last, two 1-thread segscale runs side by side: what the two cores give at most, against which
+# the two-thread figure reads fairly.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 preset=${1:-L2}
@@ -64,3 +66,20 @@ awk '
     printf "%-6s %-18.4g %-18.4g %-18.4g %.4g\n%-6s %-18.4g %-18.4g %-18.4g %.4g\n", "median", med[1], med[2], med[3], med[4], "best", best[1], best[2], best[3], best[4]
     printf "\nsegscale / LIGGGHTS = %.2f (medians), %.2f (bests); segscale / LAMMPS = %.2f, %.2f; 2 threads / 1 thread = %.2f, %.2f\n", med[1] / med[3], best[1] / best[3], med[1] / med[4], best[1] / best[4], med[2] / med[1], best[2] / best[1]
   }' "$work/rates.txt"
+# What two threads are measured against: this machine's two cores each running one thread of
+# its own (two 1-thread segscale runs at once, same prepared cell). On a shared VM the two
+# vCPUs need not run alike, and then no division of the work reaches twice one thread.
+bench=${DEM_BENCH:-build/dem_bench}
+side=("$bench" --preset "$preset" --scale "$scale" --threads 1 --steps "$steps" --warmup 1000
+  --prepared "$work/prepared.snap" ${SKIN:+--skin "$SKIN"})
+"${side[@]}" > "$work/side1.txt" & "${side[@]}" > "$work/side2.txt"
+wait
+s1=$(awk '$1 == 1 {print $3}' "$work/side1.txt") s2=$(awk '$1 == 1 {print $3}' "$work/side2.txt")
+awk -v a="$s1" -v b="$s2" 'NR == FNR { r[NR] = $1; t[NR] = $2; n = NR; next } END {
+  for (i = 1; i <= n; ++i) for (j = i + 1; j <= n; ++j) {
+    if (r[j] < r[i]) { x = r[i]; r[i] = r[j]; r[j] = x }
+    if (t[j] < t[i]) { x = t[i]; t[i] = t[j]; t[j] = x } }
+  m1 = n % 2 ? r[(n + 1) / 2] : (r[n / 2] + r[n / 2 + 1]) / 2
+  m2 = n % 2 ? t[(n + 1) / 2] : (t[n / 2] + t[n / 2 + 1]) / 2
+  printf "two 1-thread runs side by side: %.4g and %.4g (sum %.2fx the 1-thread median); 2 threads reached %.2f of that sum (medians)\n", a, b, (a + b) / m1, m2 / (a + b)
+}' "$work/rates.txt" /dev/null
