@@ -10,7 +10,8 @@
 //
 // Thread safety: one System is driven by one thread; it uses OpenMP inside step().
 // Determinism: for a given state and thread count a step gives identical bits (a partition of
-// the particles that depends only on the list, per-thread buffers reduced in thread order).
+// the particles into ranges that depends only on the list and the thread count, per-range
+// buffers reduced in range order, whichever thread ran which range).
 #pragma once
 
 #include <array>
