@@ -37,7 +37,6 @@ endif()
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(nlohmann_json 3.10 REQUIRED)
 find_package(CLI11 2.1 REQUIRED)
-find_package(OpenMP REQUIRED)
 find_package(SUNDIALS 6 REQUIRED)
 find_package(Threads REQUIRED)
 

@@ -23,8 +23,8 @@ if curl -fsS "$url/v1/health" >/dev/null 2>&1; then
   exit 2
 fi
 mkdir -p "$data"
-# One OpenMP thread per job and one job per core: DEM jobs scale best that way, and idle
-# OpenMP threads must not spin on the cores the other jobs use.
+# One thread per job and one job per core: DEM jobs scale best that way, and idle threads
+# must not spin on the cores the other jobs use (OMP_WAIT_POLICY, see engine/core/team.h).
 export OMP_WAIT_POLICY=PASSIVE
 "$bin" serve --listen "127.0.0.1:$port" --data "$data" --workers "$workers" --threads-per-job 1 \
   2>>"$data/serve.log" &

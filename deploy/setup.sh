@@ -30,7 +30,7 @@ if [ "${SEGSCALE_REFERENCE:-0}" = 1 ]; then
 fi
 # What `segscale` links at run time (Debian 12 names), plus curl for the image's health check.
 runtime_packages=(
-  libstdc++6 libgomp1 libhdf5-103-1 libsqlite3-0 libsundials-cvode6 libsundials-nvecserial6
+  libstdc++6 libhdf5-103-1 libsqlite3-0 libsundials-cvode6 libsundials-nvecserial6
   libsundials-sunlinsol3 libsundials-sunmatrix4 libcpp-httplib0.11 libssl3
   libbrotli1 zlib1g ca-certificates curl
 )

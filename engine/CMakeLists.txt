@@ -1,6 +1,7 @@
 # Pure physics and numerics: no files, no HTTP, no SQL, no JSON.
 add_library(segscale_engine
   core/status.cpp
+  core/team.cpp
   dem/contact/linear_oscillator.cpp
   dem/system.cpp
   analysis/profiles.cpp
@@ -20,7 +21,7 @@ add_library(segscale_engine
   scene/stability.cpp
 )
 target_include_directories(segscale_engine PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(segscale_engine PUBLIC Eigen3::Eigen OpenMP::OpenMP_CXX
+target_link_libraries(segscale_engine PUBLIC Eigen3::Eigen Threads::Threads
   PRIVATE SUNDIALS::cvode_shared SUNDIALS::nvecserial_shared SUNDIALS::sunmatrixband_shared
           SUNDIALS::sunlinsolband_shared)
 # The engine never reads errno after a math call nor traps on floating-point exceptions.

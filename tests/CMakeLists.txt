@@ -7,7 +7,7 @@ function(segscale_test name source)
   add_executable(${name} ${source})
   target_link_libraries(${name} PRIVATE ${ARGN} GTest::gtest GTest::gtest_main)
   target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR})
-  # Tests run two at a time on two cores: OpenMP threads must sleep, not spin, while they wait.
+  # Tests run two at a time on two cores: waiting threads must sleep, not spin (core/team.h).
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS unit ENVIRONMENT OMP_WAIT_POLICY=PASSIVE)
 endfunction()
 
@@ -33,6 +33,7 @@ segscale_cli_test(check_unknown_preset 2 check --preset X9)
 segscale_cli_test(check_bad_flag 2 check --no-such-flag)
 segscale_cli_test(presets 0 presets)
 
+segscale_test(team_test engine/core/team_test.cpp segscale_engine)
 segscale_test(system_test engine/dem/system_test.cpp segscale_engine)
 segscale_test(shear_cell_test engine/dem/shear_cell_test.cpp segscale_engine)
 
@@ -52,6 +53,11 @@ set_tests_properties(bench.dem_bench_prepared PROPERTIES LABELS cli TIMEOUT 300
   ENVIRONMENT OMP_WAIT_POLICY=PASSIVE)
 segscale_bench(continuum_bench)
 segscale_bench(dem_error_bench)
+segscale_bench(team_bench)
+find_package(OpenMP)  # only for team_bench's comparison; the engine does not use it
+if(OpenMP_CXX_FOUND)
+  target_link_libraries(team_bench PRIVATE OpenMP::OpenMP_CXX)
+endif()
 
 # segscale run end to end on a short L2 quick job, and a refusal with the stability reason.
 add_test(NAME cli.run_L2_quick_short

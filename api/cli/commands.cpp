@@ -669,7 +669,7 @@ int run(int argc, const char* const* argv, std::ostream& out, std::ostream& err)
       ->envname("SEGSCALE_WORKERS");
   servec
       ->add_option("--threads-per-job", serve_cfg.threads_per_job,
-                   "OpenMP threads of each job (default 1)")
+                   "threads of each job (default 1)")
       ->envname("SEGSCALE_THREADS_PER_JOB");
   servec
       ->add_option("--max-queued", serve_cfg.max_queued,
@@ -717,7 +717,7 @@ int run(int argc, const char* const* argv, std::ostream& out, std::ostream& err)
   auto* runc = app.add_subcommand("run", "run one job in-process and write DIR/summary.json");
   add_scene_options(runc, run_args.scene);
   runc->add_option("--out", run_args.out_dir, "output folder (default segscale-run)");
-  runc->add_option("--threads", run_args.threads, "OpenMP threads (default 1)");
+  runc->add_option("--threads", run_args.threads, "threads (default 1)");
   runc->add_flag("--resume", run_args.resume,
                  "continue from DIR/snapshot.bin if a run was interrupted");
   std::string export_file, export_section, export_out;

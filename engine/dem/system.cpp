@@ -1,7 +1,5 @@
 #include "engine/dem/system.h"
 
-#include <omp.h>
-
 #include <algorithm>
 #include <bit>
 #include <cmath>
@@ -457,8 +455,17 @@ void System::balance_ranges() {
         });
     for (std::size_t i = 0; i < n; ++i) work[i + 1] += work[i];  // in index order
     std::size_t i = 0;
+    // Within each thread's block of R ranges the shares fall as R, R-1, ..., 1: a thread that
+    // gets ahead steals from the back of the other's block, so the last ranges anyone waits
+    // for are the smallest. Equal shares left one thread idle at the end of a loop for 17 % of
+    // the loops' time on the paper's L2 cell on two threads, these 10 % (Team::stats, measured
+    // with dem_bench --threads 2).
+    const std::size_t R = nt / std::size_t(threads_);
     for (std::size_t t = 1; t < nt; ++t) {
-      const double target = work[n] * double(t) / double(nt);
+      const std::size_t q = t / R, r = t % R;  // block, and the ranges of it before t
+      const double frac =
+          (double(q) + double(r * (2 * R - r + 1)) / double(R * (R + 1))) / double(threads_);
+      const double target = work[n] * frac;
       while (i < n && work[i] < target) ++i;
       bounds_[t] = i;
     }
@@ -508,10 +515,12 @@ void System::index_ranges() {
   }
 }
 
-void System::set_threads(int n) {
+void System::set_threads(int n, bool in_turn) {
   threads_ = n < 1 ? 1 : n;
   ranges_ = threads_ == 1 ? 1 : kRangesPerThread * threads_;
   claims_ = std::make_unique<std::atomic<std::uint64_t>[]>(std::size_t(threads_));
+  team_.reset();  // its workers first, then the new team's
+  if (threads_ > 1) team_ = std::make_unique<core::Team>(threads_, in_turn);
   balance_ranges();
 }
 
@@ -544,17 +553,14 @@ void System::run_ranges(int nr, B&& begin, F&& f) {
         return int(from_front ? front : end - 1);
     }
   };
-#pragma omp parallel num_threads(nt)
-  {
-    const int q = omp_get_thread_num(), got = omp_get_num_threads();
+  auto job = [&](int q) {
     for (int t; (t = claim(q, true)) >= 0;) f(t, begin(t), begin(t + 1));
-    // Then the others' blocks, the next thread's first (and any block of a thread OpenMP did
-    // not start: got may be below nt).
+    // Then the others' blocks, the next thread's first.
     for (int u = 1; u < nt; ++u) {
-      const int o = (q + u) % nt;
-      for (int t; (t = claim(o, o >= got)) >= 0;) f(t, begin(t), begin(t + 1));
+      for (int t; (t = claim((q + u) % nt, false)) >= 0;) f(t, begin(t), begin(t + 1));
     }
-  }
+  };
+  team_->run(job);
 }
 
 void System::permute(const std::vector<std::int32_t>& perm) {
@@ -565,15 +571,18 @@ void System::permute(const std::vector<std::int32_t>& perm) {
                   &p.tx, &p.ty, &p.tz, &p.radius, &p.mass, &p.inv_mass, &p.inv_inertia})
     fields.push_back(v->data());
   // One field per task, each through its own scratch row (kept between rebuilds).
-  permute_tmp_.resize(std::max(1, threads_));
-#pragma omp parallel for schedule(static, 1) num_threads(threads_) if (threads_ > 1)
-  for (int t = 0; t < threads_; ++t) {
-    auto& tmp = permute_tmp_[t];
+  permute_tmp_.resize(std::size_t(threads_));
+  auto job = [&](int t) {
+    auto& tmp = permute_tmp_[std::size_t(t)];
     for (std::size_t f = std::size_t(t); f < fields.size(); f += std::size_t(threads_)) {
       tmp.assign(fields[f], fields[f] + n);
       for (std::size_t k = 0; k < n; ++k) fields[f][k] = tmp[perm[k]];
     }
-  }
+  };
+  if (team_)
+    team_->run(job);
+  else
+    job(0);
   auto apply = [&](auto& v) {
     auto tmp = v;
     for (std::size_t k = 0; k < n; ++k) v[k] = tmp[perm[k]];

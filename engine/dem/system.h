@@ -8,7 +8,8 @@
 // that moves at a set x velocity and whose z motion follows its contact forces, weight and the
 // applied load. Wall particles count as infinitely heavy in m_eff (as in the stability report).
 //
-// Thread safety: one System is driven by one thread; it uses OpenMP inside step().
+// Thread safety: one System is driven by one thread; it runs its own team of threads inside
+// step().
 // Determinism: for a given state and thread count a step gives identical bits (a partition of
 // the particles into ranges that depends only on the list and the thread count, per-range
 // buffers reduced in range order, whichever thread ran which range).
@@ -20,6 +21,7 @@
 #include <memory>
 #include <vector>
 
+#include "engine/core/team.h"
 #include "engine/dem/contact/tangential.h"
 
 namespace segscale::dem {
@@ -110,7 +112,13 @@ class System {
   const Lid& lid() const { return st_.lid; }
   // Viscous drag -m v / tau on free particles (preparation only); tau <= 0 turns it off.
   void set_drag(double tau_s) { st_.drag_tau_s = tau_s; }
-  void set_threads(int n);
+  // n threads (a team of them: see core/team.h). in_turn runs the n threads' shares one after
+  // another on the calling thread: the same bits as n threads, for checking that results
+  // depend on the thread count alone.
+  void set_threads(int n, bool in_turn = false);
+  int threads() const { return threads_; }
+  // The threads' time in the step's loops and waiting between them (zero on one thread).
+  core::Team::Stats thread_stats() const { return team_ ? team_->stats() : core::Team::Stats{}; }
   // Verlet skin; the list is rebuilt before any pair can have closed it (see needs_rebuild). Set
   // before initialise().
   void set_skin(double skin_m) { st_.skin_m = skin_m; }
@@ -197,6 +205,7 @@ class System {
   // no static split can follow; stealing whole ranges keeps each thread on its own particles
   // (and caches) otherwise. One word per thread: its next range (low half) and end (high half).
   std::unique_ptr<std::atomic<std::uint64_t>[]> claims_;
+  std::unique_ptr<core::Team> team_;  // threads_ members; none on one thread
   bool reorder_ = false;
   ForceStats stats_;
   bool diverged_ = false;

@@ -5,7 +5,6 @@
 #include "engine/dem/system.h"
 
 #include <gtest/gtest.h>
-#include <omp.h>
 
 #include <array>
 #include <cmath>
@@ -225,21 +224,19 @@ TEST(History, NoTangentialHistoryWithoutFriction) {
 }
 
 TEST(Determinism, SameStateSameThreadsSameBits) {
-  // serial: OpenMP may start no second thread (max-active-levels 0), so one thread runs every
-  // range in order, where two threads take ranges from each other as each gets ahead.
-  auto run = [](int threads, bool serial = false) {
+  // in_turn: one thread runs both threads' shares, the first's own block and then the whole
+  // of the second's from its back, where two threads take ranges from each other as each
+  // gets ahead.
+  auto run = [](int threads, bool in_turn = false) {
     std::mt19937_64 rng(9);
     std::uniform_real_distribution<double> u(0, 1);
     Particles p;
     for (int i = 0; i < 300; ++i)
       p.add(u(rng) * 0.012, u(rng) * 0.012, 0.001 + u(rng) * 0.01, 6e-4, kRho, Role::kBulk, 0);
     System s(p, 0.012, 0.012, law(12, true, 0.5), 1e-7, 9.81, true);
-    s.set_threads(threads);
+    s.set_threads(threads, in_turn);
     s.initialise();
-    const int levels = omp_get_max_active_levels();
-    if (serial) omp_set_max_active_levels(0);
     for (int k = 0; k < 3000; ++k) s.step();
-    omp_set_max_active_levels(levels);
     return s.particles().z;
   };
   // Bit for bit for a given thread count, whichever thread ran which range. Another thread

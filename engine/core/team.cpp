@@ -1,0 +1,113 @@
+#include "engine/core/team.h"
+
+#include <cctype>
+#include <chrono>
+#include <cstdlib>
+#include <string>
+
+#if defined(__x86_64__) || defined(__i386__)
+#include <immintrin.h>
+#endif
+
+namespace segscale::core {
+
+namespace {
+
+void cpu_relax() {
+#if defined(__x86_64__) || defined(__i386__)
+  _mm_pause();  // lets the core's other hyperthread run, and eases the memory order machine
+#endif
+}
+
+bool passive_wait_policy() {
+  const char* v = std::getenv("OMP_WAIT_POLICY");
+  if (!v) return false;
+  std::string s(v);
+  for (auto& c : s) c = char(std::tolower(static_cast<unsigned char>(c)));
+  return s == "passive";
+}
+
+// Spins while pred() holds, up to kSpinUs; true when pred() stopped holding in that time.
+template <class P>
+bool spin_while(bool spin, P&& pred) {
+  if (!spin) return !pred();
+  const auto until = std::chrono::steady_clock::now() + std::chrono::microseconds(Team::kSpinUs);
+  for (;;) {
+    for (int k = 0; k < 64; ++k) {  // the clock is read once per 64 pauses, not every time
+      if (!pred()) return true;
+      cpu_relax();
+    }
+    if (std::chrono::steady_clock::now() >= until) return !pred();
+  }
+}
+
+}  // namespace
+
+Team::Team(int size, bool in_turn)
+    : size_(size < 1 ? 1 : size),
+      in_turn_(in_turn),
+      spin_(!passive_wait_policy()),
+      busy_(std::size_t(size_)) {
+  if (in_turn_) return;
+  workers_.reserve(std::size_t(size_ - 1));
+  for (int q = 1; q < size_; ++q) workers_.emplace_back([this, q] { work(q); });
+}
+
+Team::~Team() {
+  if (workers_.empty()) return;
+  stop_ = true;  // published by the epoch's release below
+  epoch_.fetch_add(1, std::memory_order_seq_cst);
+  epoch_.notify_all();
+  for (auto& w : workers_) w.join();
+}
+
+void Team::run(Job job, void* ctx) {
+  if (in_turn_ || size_ == 1) {
+    for (int q = 0; q < size_; ++q) job(ctx, q);
+    return;
+  }
+  using Clock = std::chrono::steady_clock;
+  const auto t0 = Clock::now();
+  job_ = job, ctx_ = ctx;
+  done_.store(0, std::memory_order_relaxed);
+  // seq_cst on both sides of each sleep (here and in work()): either the sleeper's count is
+  // seen here and it is woken, or its wait sees the new epoch and does not sleep.
+  epoch_.fetch_add(1, std::memory_order_seq_cst);
+  if (sleepers_.load(std::memory_order_seq_cst) > 0) epoch_.notify_all();
+  const auto b0 = Clock::now();
+  job(ctx, 0);
+  busy_[0].s = std::chrono::duration<double>(Clock::now() - b0).count();
+  const int others = size_ - 1;
+  auto pending = [&] { return done_.load(std::memory_order_acquire) != others; };
+  if (!spin_while(spin_, pending)) {
+    owner_waits_.store(true, std::memory_order_seq_cst);
+    for (int d; (d = done_.load(std::memory_order_seq_cst)) != others;) done_.wait(d);
+    owner_waits_.store(false, std::memory_order_relaxed);
+  }
+  // The workers' busy_ were written before their done_ count, which was read with acquire.
+  ++stats_.jobs;
+  stats_.wall_s += std::chrono::duration<double>(Clock::now() - t0).count();
+  for (const auto& b : busy_) stats_.busy_s += b.s;
+}
+
+void Team::work(int member) {
+  std::uint64_t seen = 0;
+  for (;;) {
+    auto idle = [&] { return epoch_.load(std::memory_order_acquire) == seen; };
+    if (!spin_while(spin_, idle)) {
+      sleepers_.fetch_add(1, std::memory_order_seq_cst);
+      epoch_.wait(seen, std::memory_order_seq_cst);
+      sleepers_.fetch_sub(1, std::memory_order_relaxed);
+    }
+    seen = epoch_.load(std::memory_order_acquire);
+    if (stop_) return;
+    const auto b0 = std::chrono::steady_clock::now();
+    job_(ctx_, member);
+    busy_[std::size_t(member)].s =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - b0).count();
+    done_.fetch_add(1, std::memory_order_seq_cst);
+    if (owner_waits_.load(std::memory_order_seq_cst)) done_.notify_one();
+  }
+}
+
+}  // namespace segscale::core
