@@ -457,9 +457,9 @@ void System::balance_ranges() {
     std::size_t i = 0;
     // Within each thread's block of R ranges the shares fall as R, R-1, ..., 1: a thread that
     // gets ahead steals from the back of the other's block, so the last ranges anyone waits
-    // for are the smallest. Equal shares left one thread idle at the end of a loop for 17 % of
-    // the loops' time on the paper's L2 cell on two threads, these 10 % (Team::stats, measured
-    // with dem_bench --threads 2).
+    // for are the smallest. Paper L2 cell, two threads, medians of 10 interleaved rounds of
+    // dem_bench: threads idle 10.5 % of the loops' time with equal shares, 8.3 % with these
+    // (Team::stats), and 3.6 % more particle-steps per second.
     const std::size_t R = nt / std::size_t(threads_);
     for (std::size_t t = 1; t < nt; ++t) {
       const std::size_t q = t / R, r = t % R;  // block, and the ranges of it before t
