@@ -470,7 +470,7 @@ void System::balance_ranges() {
       bounds_[t] = i;
     }
   }
-  spill_.resize(nt), plane_buf_.resize(nt), lid_idx_.resize(nt);
+  spill_.resize(nt * nt), plane_buf_.resize(nt), lid_idx_.resize(nt);
   batch_.resize(nt), batch_idx_.resize(nt);
   index_ranges();
   layer_sum_.resize(nt), layer_dev_.resize(nt);
@@ -904,8 +904,8 @@ void System::compute_forces(PlaneForces* planes, double kick_h) {
   for_ranges([&](int t, std::size_t b, std::size_t e) {
     for (auto* v : {&p.fx, &p.fy, &p.fz, &p.tx, &p.ty, &p.tz})
       std::fill(v->begin() + b, v->begin() + e, 0.0);
-    auto& spill = spill_[t];
-    spill.clear();
+    std::vector<Spill>* spill = &spill_[std::size_t(t) * std::size_t(nt)];  // by owner range
+    for (int u = 0; u < nt; ++u) spill[u].clear();
     double *fx = p.fx.data(), *fy = p.fy.data(), *fz = p.fz.data();
     double *tx = p.tx.data(), *ty = p.ty.data(), *tz = p.tz.data();
     double *pfx = nullptr, *pfz = nullptr;
@@ -955,7 +955,11 @@ void System::compute_forces(PlaneForces* planes, double kick_h) {
           fx[j] -= fxi, fy[j] -= fyi, fz[j] -= fzi;
           if constexpr (kTangential) tx[j] += rj * cx, ty[j] += rj * cy, tz[j] += rj * cz;
         } else {
-          spill.push_back({std::int32_t(j), {-fxi, -fyi, -fzi, rj * cx, rj * cy, rj * cz}});
+          // Sorted by owner here, so that an owner reads only its own spills (scanning every
+          // range's for its particles cost each range O(ranges x spills)).
+          const auto u =
+              std::upper_bound(bounds_.begin() + 1, bounds_.end(), j) - bounds_.begin() - 1;
+          spill[u].push_back({std::int32_t(j), {-fxi, -fyi, -fzi, rj * cx, rj * cy, rj * cz}});
         }
         if (np) add_to_planes(*planes, pfx, pfz, p.z[i], p.z[j], fxi, fzi);
       }
@@ -999,8 +1003,8 @@ void System::compute_forces(PlaneForces* planes, double kick_h) {
         p.tx[j] += sp.f[3], p.ty[j] += sp.f[4], p.tz[j] += sp.f[5];
       }
     };
-    for (int u = 0; u < nt; ++u) {
-      if (u != t) apply(spill_[u]);
+    for (int u = 0; u < nt; ++u) {  // in range order: the same sums as any thread count's order
+      if (u != t) apply(spill_[std::size_t(u) * std::size_t(nt) + std::size_t(t)]);
     }
     apply(fast_spill_);  // the sub-stepped particles' pairs, averaged over the step
     // The lid's force: its particles' contact forces and the grains' pushes on its plane,

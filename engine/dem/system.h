@@ -213,7 +213,8 @@ class System {
   // the same number of list entries plus particles (the pair loop's and the integration's
   // work), recomputed at each rebuild. A pair loop range adds forces straight into the
   // particles it owns and spills those on other ranges' particles (the pairs across a range
-  // boundary: a few per cent) into spill_[t], which the owners add in range order.
+  // boundary: a few per cent) into spill_[t * ranges + u] for the owner u of its particle,
+  // which the owners add in range order.
   std::vector<std::size_t> bounds_;
   struct Spill {
     std::int32_t j;

@@ -1,0 +1,55 @@
+#!/usr/bin/env bash
+# Two threads against one on a shared VM (a benchmark: it prints figures and asserts nothing).
+#
+#   bash tests/bench/dem_threads.sh [PRESET] [SCALE] [STEPS] [ROUNDS]   (default L2 paper 3000 10)
+#
+# The two vCPUs of a shared VM need not run alike (here one often ran a quarter slower than the
+# other, and which one changed over time), so "one thread" depends on the core it landed on.
+# Each round therefore times, on the same prepared cell: one thread pinned to CPU 0, one pinned
+# to CPU 1, two threads, and two pinned one-thread runs side by side (what the two cores give
+# at most). It prints two threads against the faster core alone (the strict reading), against
+# the mean of the two cores, and against the side-by-side pair, with the share of the loops'
+# time the threads spent waiting (Team::stats), per round and as medians.
+set -euo pipefail
+cd "$(dirname "$0")/../.."
+preset=${1:-L2}
+scale=${2:-paper}
+steps=${3:-3000}
+rounds=${4:-10}
+bench=${DEM_BENCH:-build/dem_bench}
+[ "$(nproc)" -ge 2 ] || { echo "dem_threads.sh: needs 2 CPUs, this machine has $(nproc)" >&2; exit 2; }
+work=$(mktemp -d)
+trap 'rm -rf "$work"' EXIT
+args=(--preset "$preset" --scale "$scale" --steps "$steps" --warmup 1000 --prepared "$work/p.snap")
+"$bench" "${args[@]}" --threads 1 > /dev/null  # prepares the cell once
+rate() { awk -v t="$1" '$1 == t {print $3}' "$2"; }
+echo "# $(lscpu | sed -n 's/^Model name: *//p'), $(nproc) CPUs, $(date -u +%F); $preset/$scale, $steps steps"
+printf '%-6s %-11s %-11s %-11s %-11s %-11s %-7s %-9s %-9s %s\n' round cpu0 cpu1 "2 threads" \
+  "side cpu0" "side cpu1" "idle %" "2T/fast" "2T/mean" "2T/side"
+for r in $(seq "$rounds"); do
+  taskset -c 0 "$bench" "${args[@]}" --threads 1 > "$work/a.txt"
+  taskset -c 1 "$bench" "${args[@]}" --threads 1 > "$work/b.txt"
+  "$bench" "${args[@]}" --threads 2 > "$work/t.txt" 2> "$work/t.err"
+  taskset -c 0 "$bench" "${args[@]}" --threads 1 > "$work/s0.txt" &
+  taskset -c 1 "$bench" "${args[@]}" --threads 1 > "$work/s1.txt"
+  wait
+  idle=$(sed -n 's/.*threads idle \([0-9.]*\) %.*/\1/p' "$work/t.err")
+  printf '%s %s %s %s %s %s %s\n' "$r" "$(rate 1 "$work/a.txt")" "$(rate 1 "$work/b.txt")" \
+    "$(rate 2 "$work/t.txt")" "$(rate 1 "$work/s0.txt")" "$(rate 1 "$work/s1.txt")" "${idle:-nan}"
+done | awk '{
+  fast = $2 > $3 ? $2 : $3
+  printf "%-6s %-11s %-11s %-11s %-11s %-11s %-7s %-9.3f %-9.3f %.3f\n", $1, $2, $3, $4, $5, $6, $7,
+    $4 / fast, 2 * $4 / ($2 + $3), $4 / ($5 + $6)
+}' | tee "$work/rounds.txt"
+awk '{ for (c = 2; c <= 10; ++c) v[c, NR] = $c }
+  END {
+    n = NR
+    printf "%-6s", "median"
+    for (c = 2; c <= 10; ++c) {
+      for (i = 1; i <= n; ++i) a[i] = v[c, i]
+      for (i = 1; i <= n; ++i) for (j = i + 1; j <= n; ++j) if (a[j] < a[i]) { t = a[i]; a[i] = a[j]; a[j] = t }
+      m = n % 2 ? a[(n + 1) / 2] : (a[n / 2] + a[n / 2 + 1]) / 2
+      printf c < 8 ? " %-11.4g" : " %-9.3f", m
+    }
+    printf "\n"
+  }' "$work/rounds.txt"
