@@ -437,22 +437,21 @@ void System::balance_ranges() {
     // positions of the rebuild, which are part of the state, so a restored run splits alike.
     const auto& p = st_.p;
     std::vector<double> work(n + 1, 0.0);
-    run_ranges(
-        16, [n](int t) { return n * std::size_t(t) / 16; },  // any split: the same
-        [&](int, std::size_t b, std::size_t e) {
-          for (std::size_t i = b; i < e; ++i) {
-            double w = 2;
-            for (auto k = nl.start[i]; k < nl.start[i + 1]; ++k) {
-              const std::size_t j = std::size_t(nl.partner[k]);
-              const double dx = min_image(st_.ref_x[i] - st_.ref_x[j], length_m_);
-              const double dy = min_image(st_.ref_y[i] - st_.ref_y[j], width_m_);
-              const double dz = st_.ref_z[i] - st_.ref_z[j];
-              const double rs = p.radius[i] + p.radius[j];
-              w += dx * dx + dy * dy + dz * dz < rs * rs ? 6 : 1;
-            }
-            work[i + 1] = w;
-          }
-        });
+    run_equal_parts(n, kWorkParts,  // any split: the same
+                    [&](int, std::size_t b, std::size_t e) {
+                      for (std::size_t i = b; i < e; ++i) {
+                        double w = 2;
+                        for (auto k = nl.start[i]; k < nl.start[i + 1]; ++k) {
+                          const std::size_t j = std::size_t(nl.partner[k]);
+                          const double dx = min_image(st_.ref_x[i] - st_.ref_x[j], length_m_);
+                          const double dy = min_image(st_.ref_y[i] - st_.ref_y[j], width_m_);
+                          const double dz = st_.ref_z[i] - st_.ref_z[j];
+                          const double rs = p.radius[i] + p.radius[j];
+                          w += dx * dx + dy * dy + dz * dz < rs * rs ? 6 : 1;
+                        }
+                        work[i + 1] = w;
+                      }
+                    });
     for (std::size_t i = 0; i < n; ++i) work[i + 1] += work[i];  // in index order
     std::size_t i = 0;
     // Within each thread's block of R ranges the shares fall as R, R-1, ..., 1: a thread that
@@ -496,13 +495,10 @@ void System::index_ranges() {
   owner_.clear();
   if (nl.start.size() != n + 1) return;  // no list yet
   owner_.resize(nl.partner.size());
-  run_ranges(
-      16, [n](int t) { return n * std::size_t(t) / 16; },
-      [&](int, std::size_t b, std::size_t e) {
-        for (std::size_t i = b; i < e; ++i)
-          std::fill(owner_.begin() + nl.start[i], owner_.begin() + nl.start[i + 1],
-                    std::int32_t(i));
-      });
+  run_equal_parts(n, kWorkParts, [&](int, std::size_t b, std::size_t e) {
+    for (std::size_t i = b; i < e; ++i)
+      std::fill(owner_.begin() + nl.start[i], owner_.begin() + nl.start[i + 1], std::int32_t(i));
+  });
   for (std::size_t t = 0; t < nt; ++t) {
     auto& r = runs_[t];
     r.clear();
@@ -561,6 +557,12 @@ void System::run_ranges(int nr, B&& begin, F&& f) {
     }
   };
   team_->run(job);
+}
+
+template <class F>
+void System::run_equal_parts(std::size_t n, int parts, F&& f) {
+  run_ranges(
+      parts, [n, parts](int t) { return n * std::size_t(t) / std::size_t(parts); }, f);
 }
 
 void System::permute(const std::vector<std::int32_t>& perm) {
@@ -698,8 +700,8 @@ void System::rebuild() {
   // The search runs over equal particle counts (its result, the list, is the same for any
   // split), taken by work stealing like the step's loops.
   const int nparts = ranges_;
-  auto part_begin = [n, nparts](int t) { return n * std::size_t(t) / std::size_t(nparts); };
-  auto parts = std::vector<std::vector<std::int32_t>>(std::size_t(nparts));
+  auto& parts = search_parts_;  // kept between rebuilds: no regrowth of each part's list
+  parts.resize(std::size_t(nparts));
 
   // Offsets along one periodic axis covering +-reach cells, each distinct cell once.
   auto axis_offsets = [](int reach, int ncells, std::vector<int>& v) {
@@ -730,7 +732,7 @@ void System::rebuild() {
   axis_offsets(1, nx, ox1), axis_offsets(1, ny, oy1);
   // Each thread lists the partners of its own range of i; the ranges are then concatenated in
   // order, so the list is the same whatever the thread count.
-  run_ranges(nparts, part_begin, [&](int t, std::size_t b, std::size_t e) {
+  run_equal_parts(n, nparts, [&](int t, std::size_t b, std::size_t e) {
     auto& out = parts[std::size_t(t)];
     std::size_t m = 0;          // entries so far; out itself is longer (see consider)
     std::vector<int> oxb, oyb;  // a big particle's wider offsets
@@ -841,7 +843,7 @@ void System::rebuild() {
   for (std::size_t t = 0; t < parts.size(); ++t) base[t] = total, total += parts[t].size();
   nl.partner.resize(total);
   nl.start[n] = std::int32_t(total);
-  run_ranges(nparts, part_begin, [&](int t, std::size_t b, std::size_t e) {
+  run_equal_parts(n, nparts, [&](int t, std::size_t b, std::size_t e) {
     for (std::size_t i = b; i < e; ++i) nl.start[i] += std::int32_t(base[t]);
     std::copy(parts[t].begin(), parts[t].end(), nl.partner.begin() + base[t]);
   });
@@ -854,7 +856,7 @@ void System::rebuild() {
       // changed owner; its history is then found under the other particle, with the sign
       // flipped (the elastic displacement of i relative to j is minus that of j relative to i).
       auto old_of = [&](std::int32_t i) { return perm.empty() ? i : perm[i]; };
-      run_ranges(nparts, part_begin, [&](int, std::size_t ib, std::size_t ie) {
+      run_equal_parts(n, nparts, [&](int, std::size_t ib, std::size_t ie) {
         for (std::size_t i = ib; i < ie; ++i) {
           const std::int32_t oi = old_of(std::int32_t(i));
           const auto ob = old.start[oi], oe = old.start[oi + 1];
@@ -1010,7 +1012,6 @@ void System::compute_forces(PlaneForces* planes, double kick_h) {
     // The lid's force: its particles' contact forces and the grains' pushes on its plane,
     // added in index order.
     double lid_fz = 0;
-    constexpr std::size_t kBlock = 256;
     std::array<double, kBlock> lid_f;
     const auto& lid_idx = lid_idx_[t];
     std::size_t li = 0;
@@ -1062,8 +1063,8 @@ void System::step(PlaneForces* planes) {
     double v2max = 0;
     std::int32_t la = -1;  // the layer of the particles just passed, and its running values
     double lsum = 0, ldev = 0, lpred = 0;
-    // In blocks that stay in L1 between the vectorised kick and drift and the scalar pass after.
-    constexpr std::size_t kBlock = 256;
+    // In blocks (kBlock) that stay in L1 between the vectorised kick and drift and the scalar
+    // pass after.
     const auto& lid_idx = lid_idx_[t];
     std::size_t li = 0;
     for (std::size_t c = b; c < e; c += kBlock) {

@@ -186,6 +186,15 @@ class System {
   // depend on the split, such as the neighbour search).
   template <class B, class F>
   void run_ranges(int nr, B&& begin, F&& f);
+  // The same over `parts` equal shares of [0, n).
+  template <class F>
+  void run_equal_parts(std::size_t n, int parts, F&& f);
+  // Equal shares for the passes over particles whose result does not depend on the split
+  // (their work is the same per particle): enough to balance two or three threads.
+  static constexpr int kWorkParts = 16;
+  // Particles per block in the step's vectorised passes (their columns stay in L1 between the
+  // vector loop and the scalar one after it).
+  static constexpr std::size_t kBlock = 256;
 
   SystemState st_;
   double length_m_, width_m_;
@@ -226,6 +235,7 @@ class System {
   std::vector<std::vector<std::int32_t>> lid_idx_;  // per range: the lid's particles, ascending
   std::vector<std::vector<double>> permute_tmp_;    // per thread, reused at every rebuild
   std::vector<std::uint8_t> search_flags_;          // per particle, rebuilt at every rebuild
+  std::vector<std::vector<std::int32_t>> search_parts_;  // per search part: its partners
   // Per range: the pair loop's batch of touching pairs (ContactBatch in system.cpp).
   std::vector<std::vector<double>> batch_;
   std::vector<std::vector<std::int32_t>> batch_idx_;
