@@ -765,11 +765,16 @@ void System::rebuild() {
         gz[0] = p.z[i] - (zmin + cz * cs), gz[2] = zmin + (cz + 1) * cs - p.z[i];
         reach2 = reach_m * reach_m * (1 + 1e-9);
       }
-      for (int dz = -rz; dz <= rz; ++dz) {
+      // Reordered, an ordinary particle owns no pair in a lower layer of cells (z is not
+      // periodic, so every such cell is numbered below its own), nor in the row below it in
+      // its own layer unless that row wraps around: those rows are not visited at all.
+      const bool half = by_cell && !big;
+      for (int dz = half ? 0 : -rz; dz <= rz; ++dz) {
         const int z = cz + dz;
         if (z < 0 || z >= nz) continue;
         const double g2z = prune ? gz[dz + 1] * gz[dz + 1] : 0;
         for (int oyv : oy) {
+          if (half && dz == 0 && !absy && oyv < 0 && cy + oyv >= 0) continue;
           const int y = absy ? oyv : wrap_cell(cy + oyv, ny);
           const double g2yz = prune ? g2z + gy[oyv + 1] * gy[oyv + 1] : 0;
           if (by_cell && !big && !absx) {
