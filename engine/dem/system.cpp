@@ -196,6 +196,25 @@ SEGSCALE_SIMD_CLONES void kick_drift(
   }
 }
 
+// Where each of n particles went since the rebuild, for the rebuild test (see needs_rebuild):
+// its streamwise displacement ux and its squared deviation d2 from its layer's predicted
+// drift. Vectorised apart from the running per-layer sums, which must add in index order.
+SEGSCALE_SIMD_CLONES void displacements(std::size_t n, double L, double W,
+                                        const double* __restrict x, const double* __restrict y,
+                                        const double* __restrict z, const double* __restrict rx,
+                                        const double* __restrict ry, const double* __restrict rz,
+                                        const std::int32_t* __restrict layer,
+                                        const double* __restrict pred, double* __restrict ux,
+                                        double* __restrict d2) {
+  for (std::size_t i = 0; i < n; ++i) {
+    const double u = min_image(x[i] - rx[i], L);
+    const double dx = u - pred[layer[i]];
+    const double dy = min_image(y[i] - ry[i], W);
+    const double dz = z[i] - rz[i];
+    ux[i] = u, d2[i] = dx * dx + dy * dy + dz * dz;
+  }
+}
+
 // What the force pass adds to a free particle besides its contacts, and the closing half kick.
 struct BodyForces {
   double gravity_mps2, drag_per_s, kn_npm, gamma_n;
@@ -1067,7 +1086,7 @@ void System::step(PlaneForces* planes) {
     sum.assign(nlay, 0.0), dev.assign(nlay, 0.0);
     double v2max = 0;
     std::int32_t la = -1;  // the layer of the particles just passed, and its running values
-    double lsum = 0, ldev = 0, lpred = 0;
+    double lsum = 0, ldev = 0;
     // In blocks (kBlock) that stay in L1 between the vectorised kick and drift and the scalar
     // pass after.
     const auto& lid_idx = lid_idx_[t];
@@ -1083,6 +1102,9 @@ void System::step(PlaneForces* planes) {
         p.vx[i] = lid.vx_mps, p.vy[i] = 0, p.vz[i] = lid.vz_mps;
         p.x[i] += dt * lid.vx_mps, p.z[i] += dt * lid.vz_mps;
       }
+      std::array<double, kBlock> ux, d2;
+      displacements(ce - c, L, W, &p.x[c], &p.y[c], &p.z[c], &st_.ref_x[c], &st_.ref_y[c],
+                    &st_.ref_z[c], &layer_[c], layer_pred_.data(), ux.data(), d2.data());
       for (std::size_t i = c; i < ce; ++i) {
         if (fslot && fslot[i] < 0) {  // the partners' travel; its own is in its sub-steps
           v2max = std::max(v2max, p.vx[i] * p.vx[i] + p.vy[i] * p.vy[i] + p.vz[i] * p.vz[i]);
@@ -1095,14 +1117,9 @@ void System::step(PlaneForces* planes) {
         if (a != la) {
           if (la >= 0) sum[std::size_t(la)] = lsum, dev[std::size_t(la)] = ldev;
           la = a, lsum = sum[std::size_t(a)], ldev = dev[std::size_t(a)];
-          lpred = layer_pred_[std::size_t(a)];
         }
-        const double ux = min_image(p.x[i] - st_.ref_x[i], L);
-        lsum += ux;
-        const double dx = ux - lpred;
-        const double dy = min_image(p.y[i] - st_.ref_y[i], W);
-        const double dz = p.z[i] - st_.ref_z[i];
-        ldev = std::max(ldev, dx * dx + dy * dy + dz * dz);
+        lsum += ux[i - c];
+        ldev = std::max(ldev, d2[i - c]);
       }
     }
     if (la >= 0) sum[std::size_t(la)] = lsum, dev[std::size_t(la)] = ldev;
