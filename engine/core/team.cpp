@@ -1,5 +1,8 @@
 #include "engine/core/team.h"
 
+#include <sched.h>
+
+#include <algorithm>
 #include <cctype>
 #include <chrono>
 #include <cstdlib>
@@ -17,6 +20,15 @@ void cpu_relax() {
 #if defined(__x86_64__) || defined(__i386__)
   _mm_pause();  // lets the core's other hyperthread run, and eases the memory order machine
 #endif
+}
+
+// The CPUs this process may run on (its affinity mask, as taskset or a container sets it).
+int usable_cpus() {
+#ifdef __linux__
+  cpu_set_t set;
+  if (sched_getaffinity(0, sizeof set, &set) == 0) return CPU_COUNT(&set);
+#endif
+  return int(std::max(1u, std::thread::hardware_concurrency()));
 }
 
 bool passive_wait_policy() {
@@ -46,7 +58,9 @@ bool spin_while(bool spin, P&& pred) {
 Team::Team(int size, bool in_turn)
     : size_(size < 1 ? 1 : size),
       in_turn_(in_turn),
-      spin_(!passive_wait_policy()),
+      // More members than CPUs: a spinning thread would hold the CPU that the one it waits
+      // for needs (three threads on two CPUs ran 20x slower spinning), so all waits sleep.
+      spin_(!passive_wait_policy() && size_ <= usable_cpus()),
       busy_(std::size_t(size_)) {
   if (in_turn_) return;
   workers_.reserve(std::size_t(size_ - 1));

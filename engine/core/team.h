@@ -7,7 +7,8 @@
 //
 // OMP_WAIT_POLICY keeps the meaning operators know from OpenMP: PASSIVE makes waiting
 // threads sleep at once (for machines shared by several jobs, where a spinning thread takes a
-// core another job needs); otherwise they spin for up to kSpinUs first.
+// core another job needs); otherwise they spin for up to kSpinUs first, unless the team has
+// more members than the process has CPUs (then they always sleep).
 //
 // Thread safety: run() is called by one thread at a time (the owner's); it returns when every
 // member has finished the job, so the job's writes are then visible to the caller.
@@ -32,6 +33,7 @@ class Team {
   Team& operator=(const Team&) = delete;
 
   int size() const { return size_; }
+  bool spins() const { return spin_; }  // whether waiting threads spin before they sleep
 
   // Runs job(member) once for every member and returns when all have.
   template <class F>

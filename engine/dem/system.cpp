@@ -143,7 +143,8 @@ std::int32_t find_touching(std::int32_t k, std::int32_t ke, const std::int32_t* 
                            const std::int32_t* __restrict partner, const double* __restrict x,
                            const double* __restrict y, const double* __restrict z,
                            const double* __restrict rad, double L, double W, double* __restrict hx,
-                           double* __restrict hy, double* __restrict hz, double* __restrict a,
+                           double* __restrict hy, double* __restrict hz,
+                           std::uint8_t* __restrict touched, double* __restrict a,
                            std::int32_t* __restrict idx, std::size_t& n_io) {
   using F = ContactBatch;
   constexpr std::size_t S = F::kSize;
@@ -156,17 +157,25 @@ std::int32_t find_touching(std::int32_t k, std::int32_t ke, const std::int32_t* 
     const double rsum = rad[i] + rad[j];
     const double r2 = dx * dx + dy * dy + dz * dz;
     const bool touch = r2 < rsum * rsum;
+    // A branch, taken rarely: about one entry in forty touches, or stopped touching (its
+    // history, which only a touching pair has, is then cleared; touched[k] says which had).
+    if constexpr (kTangential) {
+      if (__builtin_expect(touch | (touched[k] != 0), 0)) {
+        touched[k] = touch;
+        if (!touch) {
+          hx[k] = hy[k] = hz[k] = 0;
+          continue;
+        }
+      } else {
+        continue;
+      }
+    } else {
+      if (__builtin_expect(!touch, 1)) continue;
+    }
     idx[n] = k, idx[S + n] = std::int32_t(i), idx[2 * S + n] = std::int32_t(j);
     a[F::kDx * S + n] = dx, a[F::kDy * S + n] = dy, a[F::kDz * S + n] = dz;
     a[F::kR2 * S + n] = r2;
-    if constexpr (kTangential) {
-      // A mask, not a select, so that GCC does not turn it back into a branch.
-      const std::uint64_t keep = -std::uint64_t(touch);
-      hx[k] = std::bit_cast<double>(std::bit_cast<std::uint64_t>(hx[k]) & keep);
-      hy[k] = std::bit_cast<double>(std::bit_cast<std::uint64_t>(hy[k]) & keep);
-      hz[k] = std::bit_cast<double>(std::bit_cast<std::uint64_t>(hz[k]) & keep);
-    }
-    n += touch;
+    ++n;
   }
   n_io = n;
   return k;
@@ -514,6 +523,10 @@ void System::index_ranges() {
   owner_.clear();
   if (nl.start.size() != n + 1) return;  // no list yet
   owner_.resize(nl.partner.size());
+  // Only a pair that touched at its last evaluation has a history to clear when it parts.
+  touched_.resize(nl.partner.size());
+  for (std::size_t k = 0; k < nl.hx.size(); ++k)
+    touched_[k] = nl.hx[k] != 0 || nl.hy[k] != 0 || nl.hz[k] != 0;
   run_equal_parts(n, kWorkParts, [&](int, std::size_t b, std::size_t e) {
     for (std::size_t i = b; i < e; ++i)
       std::fill(owner_.begin() + nl.start[i], owner_.begin() + nl.start[i + 1], std::int32_t(i));
@@ -999,7 +1012,7 @@ void System::compute_forces(PlaneForces* planes, double kick_h) {
       for (auto k = runs[r]; k < runs[r + 1];) {
         k = find_touching<kTangential>(k, runs[r + 1], owner_.data(), nl.partner.data(), p.x.data(),
                                        p.y.data(), p.z.data(), p.radius.data(), L, W, hx, hy, hz,
-                                       a.base, a.k, n);
+                                       touched_.data(), a.base, a.k, n);
         if (n == F::kSize) flush(n), n = 0;
       }
     }

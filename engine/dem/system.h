@@ -243,6 +243,9 @@ class System {
   // not rows); per range: its runs of entries [runs_[t][2q], runs_[t][2q+1]), which are its
   // rows less a sub-stepped particle's. Both rebuilt with the ranges.
   std::vector<std::int32_t> owner_;
+  // Per list entry: 1 where the pair touched when last evaluated, so may have a history
+  // (derived from the histories at every rebuild and restore, then kept by the pair loop).
+  std::vector<std::uint8_t> touched_;
   std::vector<std::vector<std::int32_t>> runs_;
   // Per particle: 1 where step() kicks and drifts it and the force pass adds its body forces,
   // 0 for a wall (the lid's move with the lid) or a sub-stepped particle: a mask for selects,

@@ -4,6 +4,7 @@
 #include "engine/core/team.h"
 
 #include <gtest/gtest.h>
+#include <sched.h>
 
 #include <atomic>
 #include <chrono>
@@ -34,7 +35,7 @@ TEST(Team, EveryMemberRunsEveryJobOnceWhileSpinning) {
   unsetenv("OMP_WAIT_POLICY");
   Team two(2);
   run_jobs(two, 20000);
-  Team three(3);  // more threads than this machine's cores: a spinning one may wait its turn
+  Team three(3);  // more threads than this machine's two cores: they sleep, never spin
   run_jobs(three, 500);
 }
 
@@ -74,6 +75,20 @@ TEST(Team, InTurnRunsEveryMemberOnTheCallerInOrder) {
   team.run(job);
   EXPECT_EQ(order, (std::vector<int>{0, 1, 2}));
   for (const auto& id : who) EXPECT_EQ(id, std::this_thread::get_id());
+}
+
+TEST(Team, NeverSpinsOnMoreThreadsThanCpus) {
+  unsetenv("OMP_WAIT_POLICY");
+  cpu_set_t set;
+  ASSERT_EQ(sched_getaffinity(0, sizeof set, &set), 0);
+  const int cpus = CPU_COUNT(&set);  // what this process may run on (taskset, a container)
+  Team over(cpus + 1);
+  EXPECT_FALSE(over.spins());
+  run_jobs(over, 200);
+  EXPECT_TRUE(Team(cpus).spins());
+  setenv("OMP_WAIT_POLICY", "PASSIVE", 1);
+  EXPECT_FALSE(Team(cpus).spins());
+  unsetenv("OMP_WAIT_POLICY");
 }
 
 TEST(Team, OneMemberIsTheCallerAlone) {

@@ -8,6 +8,7 @@
 
 #include <array>
 #include <cmath>
+#include <memory>
 #include <numbers>
 #include <random>
 #include <string>
@@ -221,6 +222,52 @@ TEST(History, NoTangentialHistoryWithoutFriction) {
   System f(p, kBox, kBox, law(12, true, 0.5), 1e-7, 0, false);
   f.initialise();
   EXPECT_EQ(f.neighbors().hx.size(), 1u);
+}
+
+// A pair's tangential history lives while it touches and is cleared the step it parts. The
+// pair loop clears only the pairs that touched at their last evaluation; that record is
+// derived again from the histories when a snapshot is restored, which the restored run's very
+// first step (the one in which the pair parts) relies on. At a later contact the spring must
+// start from zero, not from the last contact's stretch.
+TEST(History, ClearedWhenThePairParts) {
+  const double d = 1.5e-3, vn = 0.2, vt = 0.05, dt = 1e-7;  // about 50 steps of contact
+  Particles p;
+  p.add(0.02, 0.025, 0.025, d / 2, kRho, Role::kBulk, 0);
+  p.add(0.02 + d + 10 * vn * dt, 0.025, 0.025, d / 2, kRho, Role::kBulk, 0);
+  p.vx[1] = -vn, p.vy[1] = vt;
+  auto make = [&] {
+    auto s = std::make_unique<System>(p, kBox, kBox, law(12, true, 0.5), dt, 0, false);
+    s->set_skin(1e-3);  // the parted pair stays listed
+    s->initialise();
+    return s;
+  };
+  auto history = [](const System& s) {
+    const auto& nl = s.neighbors();
+    return std::array<double, 3>{nl.hx.at(0), nl.hy.at(0), nl.hz.at(0)};
+  };
+  auto gap = [d](const System& s) {
+    const auto& q = s.particles();
+    return std::hypot(q.x[1] - q.x[0], q.y[1] - q.y[0], q.z[1] - q.z[0]) - d;
+  };
+  const std::array<double, 3> none{0, 0, 0};
+  auto s = make();
+  ASSERT_EQ(s->neighbors().partner.size(), 1u);
+  for (int k = 0; k < 1000 && gap(*s) >= 0; ++k) s->step();
+  ASSERT_LT(gap(*s), 0);
+  SystemState last;  // the last state in contact
+  for (int k = 0; k < 1000 && gap(*s) < 0; ++k) {
+    EXPECT_NE(history(*s), none) << "step " << k << " of the contact";
+    last = s->snapshot();
+    s->step();
+  }
+  ASSERT_GT(gap(*s), 0);
+  ASSERT_EQ(s->neighbors().partner.size(), 1u);
+  EXPECT_EQ(history(*s), none);
+  auto r = make();
+  r->restore(last);
+  r->step();
+  ASSERT_GT(gap(*r), 0);
+  EXPECT_EQ(history(*r), none);
 }
 
 TEST(Determinism, SameStateSameThreadsSameBits) {
