@@ -1,9 +1,9 @@
 // A fixed team of threads that runs one job at a time for the thread that owns it: the DEM
-// step's three loops over particle ranges each run as one job. Starting and ending a job costs
-// about 1.4 us here, against 3.3 us for an OpenMP parallel region on the same machine (2-core
-// VM, empty jobs: build/team_bench), at three jobs in a two-thread step of the paper's cell of
-// about 160 us: the workers spin for a while after a job (the next one usually comes within
-// microseconds), then sleep until woken.
+// step's three loops over particle ranges each run as one job. Starting and ending a job
+// costs about 1.4 us here, against 3.1 to 3.3 us for an OpenMP parallel region on the same
+// machine (2-core VM, empty jobs: build/team_bench), at three jobs in a two-thread step of
+// the paper's cell of about 160 us: the workers spin for a while after a job (the next one
+// usually comes within microseconds), then sleep until woken.
 //
 // OMP_WAIT_POLICY keeps the meaning operators know from OpenMP: PASSIVE makes waiting
 // threads sleep at once (for machines shared by several jobs, where a spinning thread takes a
@@ -42,10 +42,10 @@ class Team {
   }
 
   // Where the members' time went, summed over the jobs since the team started (jobs run in
-  // turn are not counted): wall_s of the
-  // jobs (from run() to its return), busy_s in the job function (over all members). The rest
-  // of size() * wall_s is waiting: for a job to start, for the last member to finish (a
-  // loop's imbalance), for the finish to be seen. Two clock reads per member and job.
+  // turn are not counted): wall_s of the jobs (from run() to its return), busy_s in the job
+  // function (over all members). The rest of size() * wall_s is waiting: for a job to start,
+  // for the last member to finish (a loop's imbalance), for the finish to be seen. Two clock
+  // reads per member and job.
   struct Stats {
     long jobs = 0;
     double wall_s = 0, busy_s = 0;
@@ -64,7 +64,7 @@ class Team {
 
   int size_;
   bool in_turn_;
-  bool spin_;  // false under OMP_WAIT_POLICY=PASSIVE
+  bool spin_;  // false under OMP_WAIT_POLICY=PASSIVE or with more members than CPUs
   Job job_ = nullptr;
   void* ctx_ = nullptr;
   bool stop_ = false;
