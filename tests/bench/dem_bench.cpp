@@ -279,18 +279,17 @@ int main(int argc, char** argv) {
     const double el = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     auto ts = cell.system().thread_stats();
     ts.jobs -= ts0.jobs, ts.wall_s -= ts0.wall_s, ts.busy_s -= ts0.busy_s;
-    if (ts.jobs > 0) {
-      // Outside the jobs the stepping thread works alone (the rebuild's serial parts, the lid).
-      std::fprintf(stderr,
-                   "# %d threads: %.2f jobs a step, %.1f %% of the run in them; threads idle "
-                   "%.1f %% of the jobs' time (start, imbalance, join)\n",
-                   t, double(ts.jobs) / double(steps), 100 * ts.wall_s / el,
-                   100 * ts.idle_share(t));
-    }
     std::printf("%-8d %-12.3f %-16.4g %-10lld %-19.4g %016llx\n", t, el,
                 double(cell.particle_count()) * steps / el, cell.system().rebuilds() - r0,
                 steps * resolved.dt_s / el,
                 static_cast<unsigned long long>(state_hash(cell.system().particles())));
+    if (ts.jobs > 0) {
+      // Outside the jobs the stepping thread works alone (the rebuild's serial parts, the lid).
+      std::printf(
+          "# %d threads: %.2f jobs a step, %.1f %% of the run in them; threads idle %.1f %% of "
+          "the jobs' time (start, imbalance, join)\n",
+          t, double(ts.jobs) / double(steps), 100 * ts.wall_s / el, 100 * ts.idle_share(t));
+    }
   }
   // Peak resident memory of the process against the particle count: the whole-process figure,
   // and what the timed cells added on top of the preparation (state, lists, history, scratch).

@@ -29,11 +29,11 @@ printf '%-6s %-11s %-11s %-11s %-11s %-11s %-7s %-9s %-9s %s\n' round cpu0 cpu1 
 for r in $(seq "$rounds"); do
   taskset -c 0 "$bench" "${args[@]}" --threads 1 > "$work/a.txt"
   taskset -c 1 "$bench" "${args[@]}" --threads 1 > "$work/b.txt"
-  "$bench" "${args[@]}" --threads 2 > "$work/t.txt" 2> "$work/t.err"
+  "$bench" "${args[@]}" --threads 2 > "$work/t.txt"
   taskset -c 0 "$bench" "${args[@]}" --threads 1 > "$work/s0.txt" &
   taskset -c 1 "$bench" "${args[@]}" --threads 1 > "$work/s1.txt"
   wait
-  idle=$(sed -n 's/.*threads idle \([0-9.]*\) %.*/\1/p' "$work/t.err")
+  idle=$(sed -n 's/.*threads idle \([0-9.]*\) %.*/\1/p' "$work/t.txt")
   printf '%s %s %s %s %s %s %s\n' "$r" "$(rate 1 "$work/a.txt")" "$(rate 1 "$work/b.txt")" \
     "$(rate 2 "$work/t.txt")" "$(rate 1 "$work/s0.txt")" "$(rate 1 "$work/s1.txt")" "${idle:-nan}"
 done | awk '{
