@@ -548,7 +548,7 @@ void System::set_threads(int n, bool in_turn) {
   ranges_ = threads_ == 1 ? 1 : kRangesPerThread * threads_;
   claims_ = std::make_unique<std::atomic<std::uint64_t>[]>(std::size_t(threads_));
   team_.reset();  // its workers first, then the new team's
-  if (threads_ > 1) team_ = std::make_unique<core::Team>(threads_, in_turn);
+  team_ = std::make_unique<core::Team>(threads_, in_turn);
   balance_ranges();
 }
 
@@ -613,10 +613,7 @@ void System::permute(const std::vector<std::int32_t>& perm) {
       for (std::size_t k = 0; k < n; ++k) fields[f][k] = tmp[perm[k]];
     }
   };
-  if (team_)
-    team_->run(job);
-  else
-    job(0);
+  team_->run(job);
   auto apply = [&](auto& v) {
     auto tmp = v;
     for (std::size_t k = 0; k < n; ++k) v[k] = tmp[perm[k]];

@@ -116,9 +116,8 @@ class System {
   // another on the calling thread: the same bits as n threads, for checking that results
   // depend on the thread count alone.
   void set_threads(int n, bool in_turn = false);
-  int threads() const { return threads_; }
   // The threads' time in the step's loops and waiting between them (zero on one thread).
-  core::Team::Stats thread_stats() const { return team_ ? team_->stats() : core::Team::Stats{}; }
+  core::Team::Stats thread_stats() const { return team_->stats(); }
   // Verlet skin; the list is rebuilt before any pair can have closed it (see needs_rebuild). Set
   // before initialise().
   void set_skin(double skin_m) { st_.skin_m = skin_m; }
@@ -214,7 +213,7 @@ class System {
   // no static split can follow; stealing whole ranges keeps each thread on its own particles
   // (and caches) otherwise. One word per thread: its next range (low half) and end (high half).
   std::unique_ptr<std::atomic<std::uint64_t>[]> claims_;
-  std::unique_ptr<core::Team> team_;  // threads_ members; none on one thread
+  std::unique_ptr<core::Team> team_ = std::make_unique<core::Team>(1);  // threads_ members
   bool reorder_ = false;
   ForceStats stats_;
   bool diverged_ = false;
