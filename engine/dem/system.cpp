@@ -482,16 +482,17 @@ void System::balance_ranges() {
                     });
     for (std::size_t i = 0; i < n; ++i) work[i + 1] += work[i];  // in index order
     std::size_t i = 0;
-    // Within each thread's block of R ranges the shares fall as R, R-1, ..., 1: a thread that
-    // gets ahead steals from the back of the other's block, so the last ranges anyone waits
-    // for are the smallest. Paper L2 cell, two threads, medians of 10 interleaved rounds of
-    // dem_bench: threads idle 10.5 % of the loops' time with equal shares, 8.3 % with these
-    // (Team::stats), and 3.6 % more particle-steps per second.
+    // Within each thread's block of R ranges the shares fall as R, R-1, ..., 1 in the order
+    // the thread runs them (see run_ranges: an odd thread runs its block from the back), and
+    // a thread that gets ahead steals from the end the owner reaches last, so the last ranges
+    // anyone waits for are the smallest. Paper L2 cell, two threads, medians of 10
+    // interleaved rounds of dem_bench: threads idle 10.5 % of the loops' time with equal
+    // shares, 8.3 % with these (Team::stats), and 3.6 % more particle-steps per second.
     const std::size_t R = nt / std::size_t(threads_);
     for (std::size_t t = 1; t < nt; ++t) {
       const std::size_t q = t / R, r = t % R;  // block, and the ranges of it before t
-      const double frac =
-          (double(q) + double(r * (2 * R - r + 1)) / double(R * (R + 1))) / double(threads_);
+      const double in_block = q % 2 ? double(r * (r + 1)) : double(r * (2 * R - r + 1));
+      const double frac = (double(q) + in_block / double(R * (R + 1))) / double(threads_);
       const double target = work[n] * frac;
       while (i < n && work[i] < target) ++i;
       bounds_[t] = i;
@@ -570,6 +571,15 @@ void System::run_ranges(int nr, B&& begin, F&& f) {
     claims_[std::size_t(q)].store(front | end << 32, std::memory_order_relaxed);
   }
   // Takes range `front` (from_front) or `end - 1` off thread q's block; -1 when it is empty.
+  // Even threads run their blocks front to back, odd ones back to front, and a thread that
+  // has finished takes from the end of a block its owner reaches last, its partner's (q ^ 1)
+  // first: with two threads, both work towards the boundary of their blocks from the far
+  // ends, and only the few ranges where they meet change threads between loops. Each range's
+  // particles stay in one core's cache from loop to loop (kick, pairs, body forces), where
+  // data written on one core and read on the other has to cross between their caches. With
+  // the stolen ranges taken from the far end of the other's block, the two-thread kick and
+  // body-force passes took 13 and 19 % longer (temporary timers, 3 interleaved runs, paper
+  // L2); two threads gained 1 to 7 % (medians of 6 and 10 interleaved rounds).
   auto claim = [this](int q, bool from_front) {
     auto& c = claims_[std::size_t(q)];
     std::uint64_t w = c.load(std::memory_order_relaxed);
@@ -582,10 +592,15 @@ void System::run_ranges(int nr, B&& begin, F&& f) {
     }
   };
   auto job = [&](int q) {
-    for (int t; (t = claim(q, true)) >= 0;) f(t, begin(t), begin(t + 1));
-    // Then the others' blocks, the next thread's first.
-    for (int u = 1; u < nt; ++u) {
-      for (int t; (t = claim((q + u) % nt, false)) >= 0;) f(t, begin(t), begin(t + 1));
+    for (int t; (t = claim(q, q % 2 == 0)) >= 0;) f(t, begin(t), begin(t + 1));
+    const int partner = q ^ 1;
+    if (partner < nt) {
+      for (int t; (t = claim(partner, partner % 2 != 0)) >= 0;) f(t, begin(t), begin(t + 1));
+    }
+    for (int u = 1; u < nt; ++u) {  // then the others' blocks, the next thread's first
+      const int v = (q + u) % nt;
+      if (v == partner) continue;
+      for (int t; (t = claim(v, v % 2 != 0)) >= 0;) f(t, begin(t), begin(t + 1));
     }
   };
   team_->run(job);
