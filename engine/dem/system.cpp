@@ -99,7 +99,9 @@ struct ContactBatch {
 // instruction) and for AVX2 (four), and the loader picks the one the CPU runs (an ifunc), so a
 // portable build still uses the wider registers: 5 % on the paper cell here. Not FMA: fused
 // multiply-adds round differently, and a run must give the same bits on every x86-64 machine.
-#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__)
+// Not under ThreadSanitizer, whose runtime is not set up yet when the loader runs the
+// resolver (it crashed there).
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__) && !defined(__SANITIZE_THREAD__)
 #define SEGSCALE_SIMD_CLONES [[gnu::target_clones("avx2", "default")]]
 #else
 #define SEGSCALE_SIMD_CLONES
