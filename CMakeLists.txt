@@ -10,6 +10,7 @@ if(NOT CMAKE_BUILD_TYPE)
 endif()
 
 option(SEGSCALE_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+option(SEGSCALE_TSAN "Build with ThreadSanitizer (not together with SEGSCALE_SANITIZE)" OFF)
 option(SEGSCALE_WERROR "Treat warnings as errors" ON)
 # Off by default: a binary for this machine's instruction set (AVX2/AVX-512, FMA) runs the DEM
 # about 12 % faster here (tests/bench, three paired runs) but not on older CPUs, so packages and
@@ -32,6 +33,13 @@ endif()
 if(SEGSCALE_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
   add_link_options(-fsanitize=address,undefined)
+endif()
+if(SEGSCALE_TSAN)
+  if(SEGSCALE_SANITIZE)
+    message(FATAL_ERROR "SEGSCALE_TSAN and SEGSCALE_SANITIZE cannot be combined")
+  endif()
+  add_compile_options(-fsanitize=thread -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=thread)
 endif()
 
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
