@@ -527,12 +527,13 @@ void System::index_ranges() {
   if (nl.start.size() != n + 1) return;  // no list yet
   owner_.resize(nl.partner.size());
   // Only a pair that touched at its last evaluation has a history to clear when it parts.
-  touched_.resize(nl.partner.size());
-  for (std::size_t k = 0; k < nl.hx.size(); ++k)
-    touched_[k] = nl.hx[k] != 0 || nl.hy[k] != 0 || nl.hz[k] != 0;
+  touched_.assign(nl.partner.size(), 0);
+  const bool hist = nl.hx.size() == nl.partner.size();
   run_equal_parts(n, kWorkParts, [&](int, std::size_t b, std::size_t e) {
     for (std::size_t i = b; i < e; ++i)
       std::fill(owner_.begin() + nl.start[i], owner_.begin() + nl.start[i + 1], std::int32_t(i));
+    for (auto k = std::size_t(nl.start[b]); hist && k < std::size_t(nl.start[e]); ++k)
+      touched_[k] = nl.hx[k] != 0 || nl.hy[k] != 0 || nl.hz[k] != 0;
   });
   for (std::size_t t = 0; t < nt; ++t) {
     auto& r = runs_[t];
