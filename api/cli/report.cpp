@@ -1,5 +1,10 @@
 #include "api/cli/report.h"
 
+#include <fcntl.h>
+#include <spawn.h>
+#include <sys/wait.h>
+
+#include <cerrno>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -344,6 +349,33 @@ bool plot_mixtures(const ReportInputs& in, const std::string& dir) {
   return n > 0;
 }
 
+// Runs argv (its program found on PATH) in dir, its stderr into the file log there, without a
+// shell: a quote or a space in the folder's name is just a character (a `cd '...' && gnuplot`
+// command line broke on a quote in it). The exit status, or kNotFound when the program is not
+// installed, or -1 when it could not be started or did not exit.
+constexpr int kNotFound = 127;
+int run_in(const std::string& dir, const std::vector<std::string>& argv, const std::string& log) {
+  std::vector<char*> args;
+  for (const auto& a : argv) args.push_back(const_cast<char*>(a.c_str()));
+  args.push_back(nullptr);
+  posix_spawn_file_actions_t fa;
+  if (posix_spawn_file_actions_init(&fa) != 0) return -1;
+  int rc = posix_spawn_file_actions_addchdir_np(&fa, dir.c_str());
+  if (rc == 0)
+    rc = posix_spawn_file_actions_addopen(&fa, 2, log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+  if (rc == 0) rc = posix_spawn_file_actions_addopen(&fa, 1, "/dev/null", O_WRONLY, 0);
+  pid_t pid = -1;
+  if (rc == 0) rc = posix_spawnp(&pid, args[0], &fa, nullptr, args.data(), environ);
+  posix_spawn_file_actions_destroy(&fa);
+  if (rc == ENOENT) return kNotFound;
+  if (rc != 0) return -1;
+  int status = 0;
+  while (waitpid(pid, &status, 0) < 0) {
+    if (errno != EINTR) return -1;
+  }
+  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+}
+
 }  // namespace
 
 ReportOutputs write_report(const ReportInputs& in, const std::string& plot_dir, std::ostream& out) {
@@ -449,15 +481,14 @@ ReportOutputs write_report(const ReportInputs& in, const std::string& plot_dir, 
   if (plot_trajectories(in, plot_dir)) scripts.push_back("trajectories");
   if (an && plot_collapse(*an, plot_dir)) scripts.push_back("collapse");
   if (plot_mixtures(in, plot_dir)) scripts.push_back("mixtures");
-  if (std::system("command -v gnuplot >/dev/null 2>&1") != 0) {
-    ro.plot_problem =
-        "gnuplot is not installed (apt-get install gnuplot-nox); the scripts are in " + plot_dir;
-    return ro;
-  }
   for (const auto& s : scripts) {
-    const std::string cmd = "cd '" + plot_dir + "' && gnuplot " + s + ".gp 2>" + s + ".log";
-    if (std::system(cmd.c_str()) == 0 &&
-        std::filesystem::file_size(plot_dir + "/" + s + ".svg", ec) > 0)
+    const int rc = run_in(plot_dir, {"gnuplot", s + ".gp"}, s + ".log");
+    if (rc == kNotFound) {
+      ro.plot_problem =
+          "gnuplot is not installed (apt-get install gnuplot-nox); the scripts are in " + plot_dir;
+      return ro;
+    }
+    if (rc == 0 && std::filesystem::file_size(plot_dir + "/" + s + ".svg", ec) > 0)
       ro.plots.push_back(plot_dir + "/" + s + ".svg");
     else
       ro.plot_problem += "gnuplot failed on " + s + ".gp (see " + plot_dir + "/" + s + ".log); ";

@@ -80,7 +80,8 @@ TEST(Report, MissingSectionsShowDashesInsteadOfFailing) {
 }
 
 TEST(Report, FiguresAreDrawnFromTheJobsData) {
-  const std::string dir = ::testing::TempDir() + "report-" + std::to_string(getpid());
+  // A quote and a space in the folder's name: gnuplot runs there without a shell.
+  const std::string dir = ::testing::TempDir() + "report's plots-" + std::to_string(getpid());
   std::filesystem::remove_all(dir);
   std::ostringstream out;
   const auto ro = write_report(synthetic(), dir, out);
@@ -98,6 +99,21 @@ TEST(Report, FiguresAreDrawnFromTheJobsData) {
   } else {
     EXPECT_NE(ro.plot_problem.find("gnuplot is not installed"), std::string::npos);
   }
+  std::filesystem::remove_all(dir);
+}
+
+TEST(Report, WithoutGnuplotTheScriptsStayAndTheReportSaysSo) {
+  const std::string dir = ::testing::TempDir() + "report-nognuplot-" + std::to_string(getpid());
+  std::filesystem::remove_all(dir);
+  const char* path = std::getenv("PATH");
+  const std::string saved = path ? path : "";
+  setenv("PATH", dir.c_str(), 1);  // no gnuplot on this PATH
+  std::ostringstream out;
+  const auto ro = write_report(synthetic(), dir, out);
+  setenv("PATH", saved.c_str(), 1);
+  EXPECT_TRUE(ro.plots.empty());
+  EXPECT_NE(ro.plot_problem.find("gnuplot is not installed"), std::string::npos) << ro.plot_problem;
+  EXPECT_TRUE(std::filesystem::exists(dir + "/profiles.gp"));
   std::filesystem::remove_all(dir);
 }
 
