@@ -8,16 +8,28 @@ namespace segscale::server {
 namespace {
 
 std::string new_id() {
-  // Time-ordered ids (sortable by creation) with a random tail.
+  // Time-ordered ids: the queue takes the lowest id first, so ids must ascend in the order of
+  // submission, also within one millisecond (a random tail alone ordered a script's quick
+  // submissions at random: JobQueue.CancelOnRequest... saw the second job run first). The
+  // tail is a sequence number within the millisecond (12 bits; past 4096 the clock is moved
+  // on by one) and 12 random bits against a clash with another process's ids.
   static std::mt19937_64 rng(std::random_device{}());
   static std::mutex m;
+  static long long last_ms = 0, seq = 0;
   std::lock_guard lock(m);
-  const auto ms = std::chrono::duration_cast<std::chrono::milliseconds>(
-                      std::chrono::system_clock::now().time_since_epoch())
-                      .count();
+  long long ms = std::chrono::duration_cast<std::chrono::milliseconds>(
+                     std::chrono::system_clock::now().time_since_epoch())
+                     .count();
+  if (ms <= last_ms) {
+    ms = last_ms;
+    if (++seq >= 4096) ++ms, seq = 0;
+  } else {
+    seq = 0;
+  }
+  last_ms = ms;
   char buf[40];
-  std::snprintf(buf, sizeof buf, "j%013lld%06llx", static_cast<long long>(ms),
-                static_cast<unsigned long long>(rng() & 0xffffff));
+  std::snprintf(buf, sizeof buf, "j%013lld%03llx%03llx", ms, static_cast<unsigned long long>(seq),
+                static_cast<unsigned long long>(rng() & 0xfff));
   return buf;
 }
 
@@ -236,10 +248,6 @@ void JobQueue::worker_loop(int) {
     {
       std::lock_guard lock(mu_);
       shutting_down = stopping_;
-      cancels_.erase(job->id);
-      finished_jobs_ += st.is_ok();
-      finished_wall_s_ += st.is_ok() ? wall : 0;
-      if (st.is_ok()) particle_steps_ += ctx.particle_steps, shear_wall_s_ += ctx.shear_wall_s;
     }
     if (st.is_ok()) {
       (void)db.transaction([&] {
@@ -264,6 +272,14 @@ void JobQueue::worker_loop(int) {
       (void)db.set_state(job->id, "failed", st.message());
     }
     (void)db.add_event(job->id, st.is_ok() ? "succeeded" : st.message());
+    // Only now, with the job's end in the catalogue: until then it reads `running`, and
+    // another worker that no longer saw it here took it for an interrupted job and ran it
+    // again (JobQueue.ADependantWaitsForItsDependency caught it, two workers).
+    std::lock_guard lock(mu_);
+    cancels_.erase(job->id);
+    finished_jobs_ += st.is_ok();
+    finished_wall_s_ += st.is_ok() ? wall : 0;
+    if (st.is_ok()) particle_steps_ += ctx.particle_steps, shear_wall_s_ += ctx.shear_wall_s;
   }
 }
 

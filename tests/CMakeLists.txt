@@ -85,6 +85,7 @@ set_tests_properties(cli.check_S1_paper_substeps cli.run_S1_quick_substeps_short
 segscale_test(scaling_fit_test engine/analysis/scaling_fit_test.cpp segscale_engine)
 segscale_test(profiles_test engine/analysis/profiles_test.cpp segscale_engine)
 segscale_test(dem_job_test server/jobs/dem_job_test.cpp segscale_api)
+segscale_test(queue_test server/queue_test.cpp segscale_server)
 segscale_test(segregation_model_test engine/continuum/segregation_model_test.cpp segscale_engine)
 segscale_test(background_fit_test engine/analysis/background_fit_test.cpp segscale_engine)
 segscale_test(catalog_test storage/catalog_test.cpp segscale_storage SQLite::SQLite3)
