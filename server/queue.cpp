@@ -189,6 +189,9 @@ std::optional<storage::JobRecord> JobQueue::claim(storage::Catalog& db) {
       if (!ready) continue;
       std::lock_guard lock(mu_);
       if (cancels_.count(j.id)) continue;
+      // cancel() may have ended it since the list was read (it writes under mu_, so this
+      // reads its write): a cancelled job must not start.
+      if (auto now = db.get_job(j.id); !now.is_ok() || now.value().state != state) continue;
       cancels_[j.id] = std::make_shared<CancelToken>(false);
       auto r = j;
       r.state = state;  // remember whether it is a resumption
