@@ -74,7 +74,7 @@ void JobQueue::stop() {
 
 bool JobQueue::queue_full() {
   std::lock_guard lock(mu_);
-  return catalog_->list_jobs("queued", int(cfg_.max_queued) + 1, "").size() >= cfg_.max_queued;
+  return catalog_->count_jobs("queued") >= (long long)cfg_.max_queued;
 }
 
 Result<storage::JobRecord> JobQueue::submit(const std::string& kind, const std::string& scene_json,
@@ -92,7 +92,7 @@ Result<storage::JobRecord> JobQueue::submit(const std::string& kind, const std::
         return *existing;
       }
     }
-    if (catalog_->list_jobs("queued", int(cfg_.max_queued) + 1, "").size() >= cfg_.max_queued) {
+    if (catalog_->count_jobs("queued") >= (long long)cfg_.max_queued) {
       return Status(Code::kFailed, "queue full");
     }
     rec.id = new_id();
@@ -155,8 +155,10 @@ std::string JobQueue::new_campaign_id() {
 QueueStats JobQueue::stats() {
   std::lock_guard lock(mu_);
   QueueStats s;
+  const auto counts = catalog_->count_by_state();
   for (const char* st : {"queued", "running", "succeeded", "failed", "cancelled"}) {
-    s.jobs_by_state[st] = (long long)catalog_->list_jobs(st, 1 << 30, "").size();
+    const auto it = counts.find(st);
+    s.jobs_by_state[st] = it == counts.end() ? 0 : it->second;
   }
   s.finished_jobs = finished_jobs_;
   s.finished_wall_s = finished_wall_s_;

@@ -246,6 +246,19 @@ std::vector<JobRecord> Catalog::list_jobs(const std::string& state, int limit,
   return out;
 }
 
+std::map<std::string, long long> Catalog::count_by_state() const {
+  Stmt s(db_, "SELECT state, COUNT(*) FROM jobs GROUP BY state");
+  std::map<std::string, long long> out;
+  while (s.step() == SQLITE_ROW) out[s.text(0)] = s.integer(1);
+  return out;
+}
+
+long long Catalog::count_jobs(const std::string& state) const {
+  Stmt s(db_, "SELECT COUNT(*) FROM jobs WHERE state = ?");
+  s.bind(1, state);
+  return s.step() == SQLITE_ROW ? s.integer(0) : 0;
+}
+
 Status Catalog::set_state(const std::string& id, const std::string& state,
                           const std::string& error) {
   // started_at is set on the first move to running, finished_at on reaching an end state.

@@ -8,6 +8,7 @@
 #pragma once
 
 #include <cstdint>
+#include <map>
 #include <optional>
 #include <string>
 #include <vector>
@@ -64,6 +65,10 @@ class Catalog {
   // Jobs ordered by creation, optionally of one state, after `after_id` (a cursor), at most limit.
   std::vector<JobRecord> list_jobs(const std::string& state, int limit,
                                    const std::string& after_id) const;
+  // How many jobs are in each state (a state with none is absent), and in one state: counted
+  // by the database, without reading the jobs (their scenes) as list_jobs does.
+  std::map<std::string, long long> count_by_state() const;
+  long long count_jobs(const std::string& state) const;
   Status set_state(const std::string& id, const std::string& state, const std::string& error = "");
   Status set_progress(const std::string& id, double fraction, double eta_s);
 

@@ -1,6 +1,6 @@
 // The SQLite catalogue: jobs and their life cycle, deduplication by scene hash, pagination,
-// dependencies, fits and validity across jobs, events, migration from schema version 1, and
-// readers running while a writer commits.
+// dependencies, counts by state, fits and validity across jobs, events, migration from schema
+// version 1, and readers running while a writer commits.
 #include "storage/catalog.h"
 
 #include <gtest/gtest.h>
@@ -68,6 +68,24 @@ TEST(Catalog, DeduplicationPaginationDependenciesEvents) {
   ASSERT_TRUE(c.add_event("j100", "queued").is_ok());
   ASSERT_TRUE(c.add_event("j100", "started").is_ok());
   EXPECT_EQ(c.events("j100"), (std::vector<std::string>{"queued", "started"}));
+}
+
+TEST(Catalog, CountsJobsByStateWithoutListingThem) {
+  auto c = Catalog::open(fresh_db("counts")).value();
+  EXPECT_TRUE(c.count_by_state().empty());
+  EXPECT_EQ(c.count_jobs("queued"), 0);
+  for (int i = 0; i < 7; ++i) ASSERT_TRUE(c.insert_job(job("q" + std::to_string(i))).is_ok());
+  ASSERT_TRUE(c.set_state("q0", "running").is_ok());
+  ASSERT_TRUE(c.set_state("q1", "failed", "why").is_ok());
+  ASSERT_TRUE(c.set_state("q2", "failed", "why").is_ok());
+  const auto n = c.count_by_state();
+  EXPECT_EQ(n.size(), 3u);  // no succeeded or cancelled jobs: absent
+  EXPECT_EQ(n.at("queued"), 4);
+  EXPECT_EQ(n.at("running"), 1);
+  EXPECT_EQ(n.at("failed"), 2);
+  // The same as counting the lists.
+  for (const char* st : {"queued", "running", "failed", "succeeded"})
+    EXPECT_EQ(c.count_jobs(st), (long long)c.list_jobs(st, 100, "").size()) << st;
 }
 
 TEST(Catalog, FitsAndValidityQueryAcrossJobs) {
