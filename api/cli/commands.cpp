@@ -154,17 +154,20 @@ int execute_scene(const api::Scene& scene_v, const ExecEnv& a, std::ostream& out
     err << "segscale: cannot create output folder '" << a.out_dir << "': " << mk.message() << "\n";
     return kExitInvalid;
   }
-  if (const auto* given = std::get_if<api::AnalysisRequest>(&*scene)) {
-    auto req = std::make_unique<api::AnalysisRequest>(*given);
-    for (auto& j : req->jobs) j = a.resolve ? a.resolve(j) : j;
-    std::ostringstream text;
-    const int rc = cmd_analyse(*req, text, err);
+  // An analysis or a comparison prints its JSON, which is also the job's summary.
+  auto print_and_keep = [&](int rc, const std::ostringstream& text) {
     if (rc == kExitOk) {
       if (int w = write_outputs(a.out_dir, json::parse(text.str()), nullptr, err); w != kExitOk)
         return w;
     }
     out << text.str();
     return rc;
+  };
+  if (const auto* given = std::get_if<api::AnalysisRequest>(&*scene)) {
+    auto req = std::make_unique<api::AnalysisRequest>(*given);
+    for (auto& j : req->jobs) j = a.resolve ? a.resolve(j) : j;
+    std::ostringstream text;
+    return print_and_keep(cmd_analyse(*req, text, err), text);
   }
   if (const auto* given = std::get_if<api::CompareRequest>(&*scene)) {
     auto req = std::make_unique<api::CompareRequest>(*given);
@@ -173,13 +176,7 @@ int execute_scene(const api::Scene& scene_v, const ExecEnv& a, std::ostream& out
       if (!req->analysis_job.empty()) req->analysis_job = a.resolve(req->analysis_job);
     }
     std::ostringstream text;
-    const int rc = cmd_compare(*req, text, err);
-    if (rc == kExitOk) {
-      if (int w = write_outputs(a.out_dir, json::parse(text.str()), nullptr, err); w != kExitOk)
-        return w;
-    }
-    out << text.str();
-    return rc;
+    return print_and_keep(cmd_compare(*req, text, err), text);
   }
   if (!dem) {
     auto r = server::run_continuum_job(std::get<ContinuumScene>(*scene), a.cancel, a.progress);
