@@ -4,6 +4,8 @@
 #include <cmath>
 #include <unsupported/Eigen/NonLinearOptimization>
 
+#include "engine/analysis/least_squares.h"
+
 namespace segscale::analysis {
 
 Result<ShearFit> fit_shear_profile(const std::vector<double>& z, const std::vector<double>& g) {
@@ -37,12 +39,7 @@ Result<ShearFit> fit_shear_profile(const std::vector<double>& z, const std::vect
 }
 
 namespace {
-struct PhiResiduals {
-  using Scalar = double;
-  using InputType = Eigen::VectorXd;
-  using ValueType = Eigen::VectorXd;
-  using JacobianType = Eigen::MatrixXd;
-  enum { InputsAtCompileTime = Eigen::Dynamic, ValuesAtCompileTime = Eigen::Dynamic };
+struct PhiResiduals : LmResiduals {
   const std::vector<double>&z, &phi;
   int inputs() const { return 3; }
   int values() const { return int(z.size()); }
@@ -71,7 +68,7 @@ Result<SolidsFractionFit> fit_solids_fraction(const std::vector<double>& z,
   }
   const std::size_t n = zz.size();
   if (n < 4) return Status(Code::kFailed, "a solids-fraction fit needs at least 4 bins");
-  PhiResiduals fn{zz, pp};
+  PhiResiduals fn{{}, zz, pp};
   Eigen::VectorXd p(3);
   // Start: Phi_b at the bottom, a small dilation near the top over a tenth of the column.
   p << pp.front(), 1e-3, 0.1 * zz.back();
@@ -85,16 +82,12 @@ Result<SolidsFractionFit> fit_solids_fraction(const std::vector<double>& z,
   fn.df(p, J);
   const double s2 = f.squaredNorm() / double(n > 3 ? n - 3 : 1);
   const Eigen::Matrix3d cov = s2 * (J.transpose() * J).inverse();
-  double mean = 0;
-  for (double v : pp) mean += v / n;
-  double sst = 0;
-  for (double v : pp) sst += (v - mean) * (v - mean);
   SolidsFractionFit r;
   r.n = int(n);
   r.phi_b = p[0], r.phi_a = p[1], r.theta_m = p[2];
   r.phi_b_err = std::sqrt(cov(0, 0)), r.phi_a_err = std::sqrt(cov(1, 1)),
   r.theta_err = std::sqrt(cov(2, 2));
-  r.r_squared = sst > 0 ? 1 - f.squaredNorm() / sst : 1;
+  r.r_squared = r_squared(f.squaredNorm(), pp);
   return r;
 }
 

@@ -6,16 +6,13 @@
 #include <set>
 #include <unsupported/Eigen/NonLinearOptimization>
 
+#include "engine/analysis/least_squares.h"
+
 namespace segscale::analysis {
 namespace {
 
 // Residuals r_i = A (R_i-1)^B x_i - y_i and their Jacobian, for Eigen's LM.
-struct PowerLawResiduals {
-  using Scalar = double;
-  using InputType = Eigen::VectorXd;
-  using ValueType = Eigen::VectorXd;
-  using JacobianType = Eigen::MatrixXd;
-  enum { InputsAtCompileTime = Eigen::Dynamic, ValuesAtCompileTime = Eigen::Dynamic };
+struct PowerLawResiduals : LmResiduals {
   const std::vector<double>&rm1, &x, &y;
   int inputs() const { return 2; }
   int values() const { return int(y.size()); }
@@ -87,7 +84,7 @@ Result<FitResult> fit_power_law(const std::vector<double>& rm1, const std::vecto
   const Eigen::VectorXd c = M.colPivHouseholderQr().solve(b);
   Eigen::VectorXd p(2);
   p << std::exp(c[0]), c[1];
-  PowerLawResiduals fn{rm1, x, y};
+  PowerLawResiduals fn{{}, rm1, x, y};
   Eigen::LevenbergMarquardt<PowerLawResiduals> lm(fn);
   lm.parameters.xtol = 1e-12;
   lm.parameters.ftol = 1e-14;
@@ -114,15 +111,11 @@ Result<FitResult> fit_power_law(const std::vector<double>& rm1, const std::vecto
     meat += w * w * ji * ji.transpose();
   }
   const Eigen::Matrix2d cov = bread * meat * bread;
-  double mean = 0;
-  for (double v : y) mean += v / n;
-  double sst = 0;
-  for (double v : y) sst += (v - mean) * (v - mean);
   FitResult r;
   r.A = p[0], r.B = p[1];
   r.A_err = std::sqrt(cov(0, 0)), r.B_err = std::sqrt(cov(1, 1));
   r.n_samples = int(n);
-  r.r_squared = sst > 0 ? 1 - ssr / sst : 1;
+  r.r_squared = r_squared(ssr, y);
   return r;
 }
 
