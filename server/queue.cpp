@@ -1,5 +1,6 @@
 #include "server/queue.h"
 
+#include <algorithm>
 #include <chrono>
 #include <filesystem>
 #include <random>
@@ -75,6 +76,11 @@ void JobQueue::stop() {
 bool JobQueue::queue_full() {
   std::lock_guard lock(mu_);
   return catalog_->count_jobs("queued") >= (long long)cfg_.max_queued;
+}
+
+long long JobQueue::free_places() {
+  std::lock_guard lock(mu_);
+  return std::max(0LL, (long long)cfg_.max_queued - catalog_->count_jobs("queued"));
 }
 
 Result<storage::JobRecord> JobQueue::submit(const std::string& kind, const std::string& scene_json,

@@ -80,6 +80,8 @@ class JobQueue {
   std::string job_dir(const std::string& id) const;
   QueueStats stats();
   bool queue_full();
+  // How many more jobs may be queued now (max_queued less the queued ones).
+  long long free_places();
 
  private:
   void worker_loop(int index);

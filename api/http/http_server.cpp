@@ -2,6 +2,7 @@
 
 #include <httplib.h>
 #include <signal.h>
+#include <algorithm>
 
 #include <fstream>
 #include <iostream>
@@ -415,6 +416,17 @@ Status serve(const ServeConfig& cfg) {
     }
     for (const char* p : {"M1", "M2", "M3"}) {
       if (!add_dem(p, 1)) return;
+    }
+    // Room for all of it first (dem jobs, the analysis, a comparison per mixture), so that a
+    // full queue refuses the campaign whole instead of keeping the half it had taken.
+    const auto mixtures_n = std::count_if(dem_jobs.begin(), dem_jobs.end(),
+                                          [](const auto& kv) { return kv.first[0] == 'M'; });
+    const long long needed = (long long)dem_jobs.size() + 1 + mixtures_n,
+                    room = queue.free_places();
+    if (room < needed) {
+      return problem(res, 503, "queue full",
+                     "the campaign needs " + std::to_string(needed) + " places in the queue and " +
+                         std::to_string(room) + " are free (serve --max-queued)");
     }
     std::vector<std::string> intruder_ids;
     for (const auto& [key, sc] : dem_jobs) {

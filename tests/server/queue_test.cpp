@@ -198,9 +198,12 @@ TEST(JobQueue, AFullQueueRefusesAndKeepsWhatItHolds) {
   const std::string dir = fresh_dir("full");
   JobQueue q({dir, 0, 2}, [](const storage::JobRecord&, JobContext&) { return Status::ok(); });
   ASSERT_TRUE(q.start().is_ok());
+  EXPECT_EQ(q.free_places(), 2);
   ASSERT_TRUE(q.submit("dem", R"({"n":1})", false).is_ok());
+  EXPECT_EQ(q.free_places(), 1);
   ASSERT_TRUE(q.submit("dem", R"({"n":2})", false).is_ok());
   EXPECT_TRUE(q.queue_full());
+  EXPECT_EQ(q.free_places(), 0);
   auto third = q.submit("dem", R"({"n":3})", false);
   ASSERT_FALSE(third.is_ok());
   EXPECT_EQ(third.status().message(), "queue full");

@@ -119,15 +119,19 @@ check "result files indexed" 0 "$indexed"
 kill -TERM $pid; wait $pid
 check "clean shutdown on SIGTERM" 0 $?
 
-# A full queue refuses with 503 and Retry-After: one worker busy, one job queued, max 1.
-"$bin" serve --listen 127.0.0.1:$port --data "$work/full" --workers 1 --max-queued 1 > "$work/full.log" 2>&1 &
+# A full queue refuses with 503 and Retry-After: one worker busy, three jobs queued, max 3.
+"$bin" serve --listen 127.0.0.1:$port --data "$work/full" --workers 1 --max-queued 3 > "$work/full.log" 2>&1 &
 pid=$!
 for _ in $(seq 100); do curl -s "$url/v1/health" > /dev/null && break; sleep 0.1; done
-for seed in 11 12; do
-  sed "s/\"seed\":6/\"seed\":$seed/" "$work/e.json" | curl -s -o /dev/null -X POST --data-binary @- "$url/v1/jobs"
-  sleep 0.5
-done
-full=$(sed 's/"seed":6/"seed":13/' "$work/e.json" | curl -s -o /dev/null -D - -X POST --data-binary @- "$url/v1/jobs" | tr -d '\r' | awk 'NR == 1 {c = $2} tolower($1) == "retry-after:" {r = $2} END {print c, r}')
+submit_seed() { sed "s/\"seed\":6/\"seed\":$1/" "$work/e.json" | curl -s -o /dev/null -X POST --data-binary @- "$url/v1/jobs"; }
+njobs() { curl -s "$url/v1/jobs" | python3 -c 'import json,sys; print(len(json.load(sys.stdin)["jobs"]))'; }
+for seed in 11 12; do submit_seed $seed; sleep 0.5; done
+# A campaign that does not fit (two places free, it needs 18) is refused whole.
+before=$(njobs)
+check "campaign refused when the queue has too little room" 503 "$(code -X POST -d '{"preset":"paper","scale":"quick","replicas":1}' "$url/v1/campaigns")"
+check "nothing of the refused campaign queued" "$before" "$(njobs)"
+for seed in 13 14; do submit_seed $seed; done
+full=$(sed 's/"seed":6/"seed":15/' "$work/e.json" | curl -s -o /dev/null -D - -X POST --data-binary @- "$url/v1/jobs" | tr -d '\r' | awk 'NR == 1 {c = $2} tolower($1) == "retry-after:" {r = $2} END {print c, r}')
 check "queue full" "503 30" "$full"
 kill -TERM $pid; wait $pid
 echo "$passes passed, $fails failed"
