@@ -2,8 +2,8 @@
 
 #include <httplib.h>
 #include <signal.h>
-#include <algorithm>
 
+#include <algorithm>
 #include <fstream>
 #include <iostream>
 #include <sstream>
