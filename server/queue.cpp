@@ -73,14 +73,18 @@ void JobQueue::stop() {
   workers_.clear();
 }
 
+long long JobQueue::free_places_locked() {
+  return std::max(0LL, (long long)cfg_.max_queued - catalog_->count_jobs("queued"));
+}
+
 bool JobQueue::queue_full() {
   std::lock_guard lock(mu_);
-  return catalog_->count_jobs("queued") >= (long long)cfg_.max_queued;
+  return free_places_locked() == 0;
 }
 
 long long JobQueue::free_places() {
   std::lock_guard lock(mu_);
-  return std::max(0LL, (long long)cfg_.max_queued - catalog_->count_jobs("queued"));
+  return free_places_locked();
 }
 
 Result<storage::JobRecord> JobQueue::submit(const std::string& kind, const std::string& scene_json,
@@ -98,7 +102,7 @@ Result<storage::JobRecord> JobQueue::submit(const std::string& kind, const std::
         return *existing;
       }
     }
-    if (catalog_->count_jobs("queued") >= (long long)cfg_.max_queued) {
+    if (free_places_locked() == 0) {
       return Status(Code::kFailed, "queue full");
     }
     rec.id = new_id();

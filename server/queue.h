@@ -86,6 +86,7 @@ class JobQueue {
  private:
   void worker_loop(int index);
   std::optional<storage::JobRecord> claim(storage::Catalog& db);
+  long long free_places_locked();  // with mu_ held
 
   QueueConfig cfg_;
   Executor exec_;
