@@ -273,9 +273,11 @@ Status ShearCell::settle(long long min_steps, long long max_steps, const CancelT
   const double v_rest = 0.02 * std::sqrt(scene_.gravity_mps2 * scene_.bulk_diameter_m());
   long long k = 0;
   while (k < max_steps) {
-    sys_.step();
-    ++k;
-    ++phase_step_;
+    // Up to the next step with a check after it, in one System::steps (see shear()).
+    const long long m = std::min({max_steps - k, 100 - phase_step_ % 100, 1000 - k % 1000});
+    sys_.steps(m);
+    k += m;
+    phase_step_ += m;
     if (phase_step_ % 100 == 0) {
       if (auto st = guard("settling"); !st.is_ok()) return st;
     }
@@ -431,10 +433,17 @@ Status ShearCell::shear(const CancelToken* cancel, const ProgressSink& progress,
   long long done = 0;
   while (phase_step_ < shear_steps_) {
     if (max_steps >= 0 && done >= max_steps) return Status::ok();
-    const bool sample = (phase_step_ + 1) % sample_every_ == 0;
-    sys_.step(sample ? &planes_ : nullptr);
-    ++phase_step_;
-    ++done;
+    // The steps up to the next one with something to do after it (a sample, the intruder's
+    // trajectory, the checks every 100 steps, the end of the run or of this call) run as one
+    // System::steps, whose passes are fused from one step to the next.
+    long long m = std::min(shear_steps_ - phase_step_, 100 - phase_step_ % 100);
+    if (max_steps >= 0) m = std::min(m, max_steps - done);
+    m = std::min(m, sample_every_ - phase_step_ % sample_every_);
+    if (track) m = std::min(m, trajectory_every_ - phase_step_ % trajectory_every_);
+    const bool sample = (phase_step_ + m) % sample_every_ == 0;
+    sys_.steps(m, sample ? &planes_ : nullptr);
+    phase_step_ += m;
+    done += m;
     if (sample) record_sample();
     if (track && phase_step_ % trajectory_every_ == 0) record_trajectory();
     if (phase_step_ % 100 == 0 || sample) {

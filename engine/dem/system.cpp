@@ -936,7 +936,7 @@ void System::rebuild() {
 }
 
 template <bool kTangential>
-void System::compute_forces(PlaneForces* planes, double kick_h) {
+void System::compute_forces(PlaneForces* planes, double kick_h, bool drift_next) {
   auto& p = st_.p;
   auto& nl = st_.list;
   const int nt = ranges_;
@@ -1082,77 +1082,127 @@ void System::compute_forces(PlaneForces* planes, double kick_h) {
       }
     }
     lid_part_[t] = lid_fz;
+    if (drift_next) drift_range(t, b, e);  // while the range's particles are in this cache
   });
   lid.fz_n = 0;
   for (double f : lid_part_) lid.fz_n += f;  // in range order
 }
 
-void System::step(PlaneForces* planes) {
-  auto& p = st_.p;
+void System::steps(long long n, PlaneForces* planes) {
+  // A sub-stepped particle's sub-steps run between the drift and the force pass, and need
+  // the others' largest speed after the drift: those steps keep their passes apart.
+  const bool fuse = fast_.empty();
+  bool drifted = false;
+  for (long long s = 0; s < n; ++s) {
+    const bool last = s + 1 == n;
+    drifted = advance(last ? planes : nullptr, drifted, fuse && !last);
+  }
+}
+
+double System::lid_accel() const {
+  const auto& lid = st_.lid;
+  double a = (lid.fz_n - lid.load_n) / lid.mass_kg - gravity_;
+  if (lid.drag_tau_s > 0) a -= lid.vz_mps / lid.drag_tau_s;
+  return a;
+}
+
+void System::open_lid() {
   auto& lid = st_.lid;
+  if (!lid.enabled) return;
+  lid.vz_mps += 0.5 * dt_s_ * lid_accel();
+  lid.ref_z_m += dt_s_ * lid.vz_mps;
+}
+
+void System::drift_range(int t, std::size_t b, std::size_t e) {
+  auto& p = st_.p;
   const double h = 0.5 * dt_s_, dt = dt_s_;
   const double L = length_m_, W = width_m_;
-  auto lid_acc = [&] {
-    double a = (lid.fz_n - lid.load_n) / lid.mass_kg - gravity_;
-    if (lid.drag_tau_s > 0) a -= lid.vz_mps / lid.drag_tau_s;
-    return a;
-  };
-  if (lid.enabled) {
-    lid.vz_mps += h * lid_acc();
-    lid.ref_z_m += dt * lid.vz_mps;
-  }
-  const bool mts = !fast_.empty();
-  const std::int32_t* fslot = mts ? fast_slot_.data() : nullptr;
-  // Kick, drift, and the rebuild test's measurements of where each particle went (see
-  // needs_rebuild), in one pass while the particle is in registers. Sub-stepped particles move
-  // later, in advance_fast(), which needs the others' largest speed.
+  const std::int32_t* fslot = fast_.empty() ? nullptr : fast_slot_.data();
   const std::size_t nlay = layer_n_.size();
-  vmax_part_.assign(std::size_t(ranges_), 0.0);
-  for_ranges([&](int t, std::size_t b, std::size_t e) {
-    auto& sum = layer_sum_[t];
-    auto& dev = layer_dev_[t];
-    sum.assign(nlay, 0.0), dev.assign(nlay, 0.0);
-    double v2max = 0;
-    std::int32_t la = -1;  // the layer of the particles just passed, and its running values
-    double lsum = 0, ldev = 0;
-    // In blocks (kBlock) that stay in L1 between the vectorised kick and drift and the scalar
-    // pass after.
-    const auto& lid_idx = lid_idx_[t];
-    std::size_t li = 0;
-    for (std::size_t c = b; c < e; c += kBlock) {
-      const std::size_t ce = std::min(e, c + kBlock);
-      kick_drift(ce - c, h, dt, &free_[c], &p.inv_mass[c], &p.inv_inertia[c], &p.fx[c], &p.fy[c],
-                 &p.fz[c], &p.tx[c], &p.ty[c], &p.tz[c], &p.vx[c], &p.vy[c], &p.vz[c], &p.wx[c],
-                 &p.wy[c], &p.wz[c], &p.x[c], &p.y[c], &p.z[c]);
-      for (; li < lid_idx.size() && std::size_t(lid_idx[li]) < ce; ++li) {
-        if (!lid.enabled) continue;
-        const auto i = std::size_t(lid_idx[li]);
-        p.vx[i] = lid.vx_mps, p.vy[i] = 0, p.vz[i] = lid.vz_mps;
-        p.x[i] += dt * lid.vx_mps, p.z[i] += dt * lid.vz_mps;
+  const auto lid_layer = std::int32_t(nlay) - 1;  // measured in drift_lid()
+  auto& sum = layer_sum_[t];
+  auto& dev = layer_dev_[t];
+  sum.assign(nlay, 0.0), dev.assign(nlay, 0.0);
+  double v2max = 0;
+  std::int32_t la = -1;  // the layer of the particles just passed, and its running values
+  double lsum = 0, ldev = 0;
+  // In blocks (kBlock) that stay in L1 between the vectorised kick and drift and the scalar
+  // pass after.
+  for (std::size_t c = b; c < e; c += kBlock) {
+    const std::size_t ce = std::min(e, c + kBlock);
+    kick_drift(ce - c, h, dt, &free_[c], &p.inv_mass[c], &p.inv_inertia[c], &p.fx[c], &p.fy[c],
+               &p.fz[c], &p.tx[c], &p.ty[c], &p.tz[c], &p.vx[c], &p.vy[c], &p.vz[c], &p.wx[c],
+               &p.wy[c], &p.wz[c], &p.x[c], &p.y[c], &p.z[c]);
+    std::array<double, kBlock> ux, d2;
+    displacements(ce - c, L, W, &p.x[c], &p.y[c], &p.z[c], &st_.ref_x[c], &st_.ref_y[c],
+                  &st_.ref_z[c], &layer_[c], layer_pred_.data(), ux.data(), d2.data());
+    for (std::size_t i = c; i < ce; ++i) {
+      // The layer's running sum and largest deviation stay in registers while the layer
+      // does not change (particles ordered by cell come layer by layer), instead of a load
+      // and a store through memory per particle; the sums add in the same order, so the
+      // same bits.
+      const auto a = layer_[i];
+      if (a == lid_layer) continue;  // not moved yet
+      if (fslot && fslot[i] < 0) {   // the partners' travel; its own is in its sub-steps
+        v2max = std::max(v2max, p.vx[i] * p.vx[i] + p.vy[i] * p.vy[i] + p.vz[i] * p.vz[i]);
       }
-      std::array<double, kBlock> ux, d2;
-      displacements(ce - c, L, W, &p.x[c], &p.y[c], &p.z[c], &st_.ref_x[c], &st_.ref_y[c],
-                    &st_.ref_z[c], &layer_[c], layer_pred_.data(), ux.data(), d2.data());
-      for (std::size_t i = c; i < ce; ++i) {
-        if (fslot && fslot[i] < 0) {  // the partners' travel; its own is in its sub-steps
-          v2max = std::max(v2max, p.vx[i] * p.vx[i] + p.vy[i] * p.vy[i] + p.vz[i] * p.vz[i]);
-        }
-        // The layer's running sum and largest deviation stay in registers while the layer
-        // does not change (particles ordered by cell come layer by layer), instead of a load
-        // and a store through memory per particle; the sums add in the same order, so the
-        // same bits.
-        const auto a = layer_[i];
-        if (a != la) {
-          if (la >= 0) sum[std::size_t(la)] = lsum, dev[std::size_t(la)] = ldev;
-          la = a, lsum = sum[std::size_t(a)], ldev = dev[std::size_t(a)];
-        }
-        lsum += ux[i - c];
-        ldev = std::max(ldev, d2[i - c]);
+      if (a != la) {
+        if (la >= 0) sum[std::size_t(la)] = lsum, dev[std::size_t(la)] = ldev;
+        la = a, lsum = sum[std::size_t(a)], ldev = dev[std::size_t(a)];
       }
+      lsum += ux[i - c];
+      ldev = std::max(ldev, d2[i - c]);
     }
-    if (la >= 0) sum[std::size_t(la)] = lsum, dev[std::size_t(la)] = ldev;
-    vmax_part_[std::size_t(t)] = v2max;
-  });
+  }
+  if (la >= 0) sum[std::size_t(la)] = lsum, dev[std::size_t(la)] = ldev;
+  vmax_part_[std::size_t(t)] = v2max;
+}
+
+void System::drift_lid(int t) {
+  const auto& idx = lid_idx_[std::size_t(t)];
+  if (idx.empty()) return;
+  auto& p = st_.p;
+  const auto& lid = st_.lid;
+  const double dt = dt_s_, L = length_m_, W = width_m_;
+  const bool partners = !fast_.empty();       // the sub-steps need the others' largest speed
+  const std::size_t a = layer_n_.size() - 1;  // the lid is the last group
+  double lsum = 0, ldev = 0, v2max = vmax_part_[std::size_t(t)];
+  // The lid's particles alone are in its group, so adding them here in index order gives the
+  // sum drift_range would have given them (and max is order-free).
+  for (const std::int32_t k : idx) {
+    const auto i = std::size_t(k);
+    if (lid.enabled) {
+      p.vx[i] = lid.vx_mps, p.vy[i] = 0, p.vz[i] = lid.vz_mps;
+      p.x[i] += dt * lid.vx_mps, p.z[i] += dt * lid.vz_mps;
+    }
+    if (partners && fast_slot_[i] < 0)
+      v2max = std::max(v2max, p.vx[i] * p.vx[i] + p.vy[i] * p.vy[i] + p.vz[i] * p.vz[i]);
+    const double u = min_image(p.x[i] - st_.ref_x[i], L);
+    const double dx = u - layer_pred_[a];
+    const double dy = min_image(p.y[i] - st_.ref_y[i], W);
+    const double dz = p.z[i] - st_.ref_z[i];
+    lsum += u, ldev = std::max(ldev, dx * dx + dy * dy + dz * dz);
+  }
+  layer_sum_[std::size_t(t)][a] = lsum, layer_dev_[std::size_t(t)][a] = ldev;
+  vmax_part_[std::size_t(t)] = v2max;
+}
+
+bool System::advance(PlaneForces* planes, bool drifted, bool drift_next) {
+  auto& p = st_.p;
+  auto& lid = st_.lid;
+  const double h = 0.5 * dt_s_;
+  const bool mts = !fast_.empty();
+  if (!drifted) {
+    open_lid();
+    // Kick, drift, and the rebuild test's measurements of where each particle went (see
+    // needs_rebuild), in one pass while the particle is in registers. Sub-stepped particles
+    // move later, in advance_fast(), which needs the others' largest speed.
+    vmax_part_.assign(std::size_t(ranges_), 0.0);
+    for_ranges([&](int t, std::size_t b, std::size_t e) {
+      drift_range(t, b, e);
+      drift_lid(t);
+    });
+  }
   if (mts) {
     fast_vmax_ = std::sqrt(*std::max_element(vmax_part_.begin(), vmax_part_.end()));
     fast_planes_target_ = planes;
@@ -1176,19 +1226,26 @@ void System::step(PlaneForces* planes) {
     }
   }
   // Forces, and the closing half kick of every free particle (its force is final once the
-  // force pass has added its body forces; a sub-stepped particle's own sub-steps kicked it).
+  // force pass has added its body forces; a sub-stepped particle's own sub-steps kicked it),
+  // and with drift_next the next step's opening kick and drift.
+  if (drift_next) vmax_part_.assign(std::size_t(ranges_), 0.0);
   if (law_.has_tangential())
-    compute_forces<true>(planes, h);
+    compute_forces<true>(planes, h, drift_next);
   else
-    compute_forces<false>(planes, h);
+    compute_forces<false>(planes, h, drift_next);
   finish_fast(planes);
-  if (lid.enabled) {
-    lid.vz_mps += h * lid_acc();
+  if (lid.enabled) lid.vz_mps += h * lid_accel();
+  ++st_.step;
+  if (drift_next) {
+    // The lid's particles move with the lid, whose force is known only now.
+    open_lid();
+    for (int t = 0; t < ranges_; ++t) drift_lid(t);
+  } else if (lid.enabled) {
     for (const auto& idx : lid_idx_) {
       for (const std::int32_t i : idx) p.vz[std::size_t(i)] = lid.vz_mps;
     }
   }
-  ++st_.step;
+  return drift_next;
 }
 
 // Multiple time stepping (r-RESPA in spirit, for one light particle in a heavy bed). Within a

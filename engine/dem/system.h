@@ -135,7 +135,12 @@ class System {
   void initialise();
   // One velocity-Verlet step. With planes != nullptr the plane sums of this step's forces are
   // recorded (only on sampling steps: it costs a loop over the planes each contact spans).
-  void step(PlaneForces* planes = nullptr);
+  void step(PlaneForces* planes = nullptr) { steps(1, planes); }
+  // n steps, the same bits as n calls of step(); planes (as in step()) for the last one only.
+  // Between two steps of the run the closing half kick of one, the opening half kick and drift
+  // of the next share a pass over the particles (one loop, and one hand-off between threads,
+  // a step less: see advance()).
+  void steps(long long n, PlaneForces* planes = nullptr);
 
   const Particles& particles() const { return st_.p; }
   Particles& particles() { return st_.p; }
@@ -158,6 +163,16 @@ class System {
   void restore(const SystemState& s);
 
  private:
+  // One step; `drifted`: the previous step's force pass already gave this one its opening
+  // kick and drift (see steps()); drift_next: give the next step its own. Returns drift_next.
+  bool advance(PlaneForces* planes, bool drifted, bool drift_next);
+  double lid_accel() const;  // from its force at the current positions
+  void open_lid();           // the lid's opening half kick and move
+  // The opening kick and drift of range t's free particles, [b, e), with the rebuild test's
+  // measurements (layer_sum_, layer_dev_, vmax_part_); drift_lid(t) moves its lid particles
+  // with the lid and measures them, which needs the lid's force summed over every range.
+  void drift_range(int t, std::size_t b, std::size_t e);
+  void drift_lid(int t);
   void rebuild();
   bool needs_rebuild();
   void assign_layers();
@@ -166,8 +181,9 @@ class System {
   void permute(const std::vector<std::int32_t>& perm);
   // Forces at the current positions; kick_h != 0 also gives each free particle (not
   // sub-stepped) the half kick v += kick_h F / m, w += kick_h T / I with its final force.
+  // drift_next: each range then also runs drift_range for the next step on its particles.
   template <bool kTangential>
-  void compute_forces(PlaneForces* planes, double kick_h);
+  void compute_forces(PlaneForces* planes, double kick_h, bool drift_next = false);
   void find_fast();
   void save_fast();
   void restore_fast();

@@ -296,6 +296,64 @@ TEST(Determinism, SameStateSameThreadsSameBits) {
   EXPECT_NE(two, run(1));  // else the last check could not tell a range from a thread
 }
 
+// System::steps fuses the closing kick of one step with the opening kick and drift of the
+// next (one pass and one hand-off between threads a step less); it must give the bits of
+// the same steps one call each. A sheared bed between a wall-particle floor and a moving,
+// pressure-driven lid (whose particles move only once every range's force on the lid is
+// summed), with friction, reordering rebuilds and 1 and 2 threads; chunks of 1 to 50 steps,
+// as a shear cell calls it between its samples.
+TEST(Determinism, StepsInOneCallAreThoseOfOneCallEach) {
+  auto run = [](int threads, bool chunked) {
+    std::mt19937_64 rng(4);
+    std::uniform_real_distribution<double> u(0, 1);
+    const double L = 0.012, r = 6e-4, wr = 5e-4, top = 0.009;
+    Particles p;
+    for (int ix = 0; ix < 12; ++ix) {
+      for (int iy = 0; iy < 12; ++iy) {
+        const double x = (ix + 0.5) * L / 12, y = (iy + 0.5) * L / 12;
+        p.add(x, y, wr, wr, kRho, Role::kBottomWall, 0);
+        p.add(x, y, top, wr, kRho, Role::kTopWall, 0);
+      }
+    }
+    for (int i = 0; i < 300; ++i)
+      p.add(u(rng) * L, u(rng) * L, 0.002 + u(rng) * 0.005, r, kRho, Role::kBulk, 0);
+    System s(p, L, L, law(12, true, 0.5), 1e-7, 9.81, true);
+    Lid lid;
+    lid.enabled = true;
+    lid.mass_kg = 2e-3;
+    lid.load_n = 0.05;
+    lid.vx_mps = 0.2;
+    lid.ref_z_m = top;
+    lid.plane_offset_m = -wr;
+    s.set_lid(lid);
+    s.set_reorder(true);
+    s.set_threads(threads);
+    s.initialise();
+    const int total = 3000;
+    for (int k = 0, m = 1; k < total; k += m, m = m % 50 + 7) {
+      m = std::min(m, total - k);
+      if (chunked) {
+        s.steps(m);
+      } else {
+        for (int q = 0; q < m; ++q) s.step();
+      }
+    }
+    EXPECT_EQ(s.steps(), total);
+    EXPECT_GT(s.rebuilds(), 2);  // else the reordering was not exercised
+    auto q = s.particles();
+    std::vector<double> all = q.x;
+    for (const auto* v : {&q.y, &q.z, &q.vx, &q.vz, &q.wy})
+      all.insert(all.end(), v->begin(), v->end());
+    all.push_back(s.lid().vz_mps), all.push_back(s.lid().ref_z_m);
+    all.push_back(s.lid().fz_n);
+    return all;
+  };
+  for (const int threads : {1, 2}) {
+    const auto one_by_one = run(threads, false);
+    EXPECT_EQ(run(threads, true), one_by_one) << threads << " threads";
+  }
+}
+
 // The neighbour search right after a rebuild against all pairs: every pair closer than the
 // sum of its radii plus the skin is listed exactly once (never a pair of two wall particles),
 // and no other. Grains of 1.2 and 1.5 mm with a 4 mm sphere and a layer of wall particles, in a
