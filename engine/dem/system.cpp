@@ -452,7 +452,7 @@ void System::assign_layers() {
   for (std::size_t a = 0; a < groups; ++a) layer_pred_[a] = st_.drift_u_m[a] + st_.drift_du_m[a];
 }
 
-void System::balance_ranges() {
+void System::balance_ranges(bool work_known) {
   const std::size_t n = st_.p.size();
   const auto nt = std::size_t(ranges_);
   bounds_.assign(nt + 1, n);
@@ -461,27 +461,29 @@ void System::balance_ranges() {
   if (nl.start.size() != n + 1 || st_.ref_x.size() != n || nt == 1) {
     for (std::size_t t = 1; t < nt; ++t) bounds_[t] = n * t / nt;
   } else {
-    // Work of particle i: two for its own update, one per list entry, and five more per entry
-    // that touches (measured: a contact costs about six times a pair that does not, and the
-    // sheared upper half of a cell has more of them per entry). Touching is judged at the
-    // positions of the rebuild, which are part of the state, so a restored run splits alike.
+    // Work of particle i (kWork*: the sheared upper half of a cell has more contacts per
+    // entry). Touching is judged at the positions of the rebuild, which are part of the state,
+    // so a restored run splits alike; right after a rebuild the search has counted them.
     const auto& p = st_.p;
-    std::vector<double> work(n + 1, 0.0);
-    run_equal_parts(n, kWorkParts,  // any split: the same
-                    [&](int, std::size_t b, std::size_t e) {
-                      for (std::size_t i = b; i < e; ++i) {
-                        double w = 2;
-                        for (auto k = nl.start[i]; k < nl.start[i + 1]; ++k) {
-                          const std::size_t j = std::size_t(nl.partner[k]);
-                          const double dx = min_image(st_.ref_x[i] - st_.ref_x[j], length_m_);
-                          const double dy = min_image(st_.ref_y[i] - st_.ref_y[j], width_m_);
-                          const double dz = st_.ref_z[i] - st_.ref_z[j];
-                          const double rs = p.radius[i] + p.radius[j];
-                          w += dx * dx + dy * dy + dz * dz < rs * rs ? 6 : 1;
+    auto& work = work_;
+    if (!work_known) {
+      work.assign(n + 1, 0.0);
+      run_equal_parts(n, kWorkParts,  // any split: the same
+                      [&](int, std::size_t b, std::size_t e) {
+                        for (std::size_t i = b; i < e; ++i) {
+                          double w = kWorkParticle;
+                          for (auto k = nl.start[i]; k < nl.start[i + 1]; ++k) {
+                            const std::size_t j = std::size_t(nl.partner[k]);
+                            const double dx = min_image(st_.ref_x[i] - st_.ref_x[j], length_m_);
+                            const double dy = min_image(st_.ref_y[i] - st_.ref_y[j], width_m_);
+                            const double dz = st_.ref_z[i] - st_.ref_z[j];
+                            const double rs = p.radius[i] + p.radius[j];
+                            w += dx * dx + dy * dy + dz * dz < rs * rs ? kWorkContact : kWorkEntry;
+                          }
+                          work[i + 1] = w;
                         }
-                        work[i + 1] = w;
-                      }
-                    });
+                      });
+    }
     for (std::size_t i = 0; i < n; ++i) work[i + 1] += work[i];  // in index order
     std::size_t i = 0;
     // Within each thread's block of R ranges the shares fall as R, R-1, ..., 1 in the order
@@ -739,9 +741,11 @@ void System::rebuild() {
   st_.drift_u_m.clear(), st_.drift_du_m.clear();  // nothing has drifted since this rebuild
   assign_layers();
 
+  // The new list goes into the buffers of the one before the old (their capacity kept: no
+  // allocation, and no page faults on fresh memory, at a rebuild of the same size).
   NeighborList old = std::move(st_.list);
   NeighborList& nl = st_.list;
-  nl = NeighborList{};
+  nl = std::move(spare_list_);
   nl.start.assign(n + 1, 0);
   const bool hist = law_.has_tangential();
   // The search runs over equal particle counts (its result, the list, is the same for any
@@ -749,6 +753,8 @@ void System::rebuild() {
   const int nparts = ranges_;
   auto& parts = search_parts_;  // kept between rebuilds: no regrowth of each part's list
   parts.resize(std::size_t(nparts));
+  std::vector<double>& work = work_;  // per particle, for balance_ranges
+  work.assign(n + 1, 0.0);
 
   // Offsets along one periodic axis covering +-reach cells, each distinct cell once.
   auto axis_offsets = [](int reach, int ncells, std::vector<int>& v) {
@@ -762,14 +768,19 @@ void System::rebuild() {
   // Appends j when within the cut-off. Branch-free: j is always written at out[m] and m moves
   // on only for a partner; about half the candidates are, so a branch here mispredicted at
   // random and was the search's largest cost. out is kept long enough by the caller.
-  auto consider = [&](std::int32_t* out, std::size_t& m, std::size_t i, std::size_t j) {
+  // Also counts the listed pairs that touch, for the ranges' balance (balance_ranges' work,
+  // from the same distance: these positions are the rebuild's).
+  auto consider = [&](std::int32_t* out, std::size_t& m, int& touching, std::size_t i,
+                      std::size_t j) {
     const double dx = min_image(p.x[i] - p.x[j], length_m_);
     const double dy = min_image(p.y[i] - p.y[j], width_m_);
     const double dz = p.z[i] - p.z[j];
-    const double cut = p.radius[i] + p.radius[j] + st_.skin_m;
+    const double rs = p.radius[i] + p.radius[j], cut = rs + st_.skin_m;
     const bool walls = (flags[i] & flags[j] & kWallBit) != 0;
+    const double d2 = dx * dx + dy * dy + dz * dz;
     out[m] = std::int32_t(j);
-    m += std::size_t(!walls & (dx * dx + dy * dy + dz * dz < cut * cut));
+    m += std::size_t(!walls & (d2 < cut * cut));
+    touching += int(!walls & (d2 < rs * rs));
   };
   // Just reordered, particle indices ascend with the cell index: an ordinary particle, which
   // owns only its pairs with higher indices, then skips every cell numbered below its own (half
@@ -786,6 +797,7 @@ void System::rebuild() {
     auto wrap_cell = [](int c, int nc) { return c < 0 ? c + nc : (c >= nc ? c - nc : c); };
     for (std::size_t i = b; i < e; ++i) {
       nl.start[i] = std::int32_t(m);
+      int touching = 0;
       int cx, cy, cz;
       cell_of(i, cx, cy, cz);
       const int ri_rank = rank(i);
@@ -837,7 +849,7 @@ void System::rebuild() {
               if (out.size() < m + std::size_t(k1 - k0)) out.resize(2 * (m + std::size_t(k1 - k0)));
               for (std::int32_t k = k0; k < k1; ++k) {
                 if (flags[k] & 3) continue;  // a big or sub-stepped particle owns the pair
-                consider(out.data(), m, i, std::size_t(k));
+                consider(out.data(), m, touching, i, std::size_t(k));
               }
             };
             for (int oxv : ox) {
@@ -868,7 +880,7 @@ void System::rebuild() {
               if (c == c0) k0 = std::int32_t(i) + 1;
               for (std::int32_t k = k0; k < k1; ++k) {
                 if (flags[k] & 3) continue;  // a big or sub-stepped particle owns the pair
-                consider(out.data(), m, i, std::size_t(k));
+                consider(out.data(), m, touching, i, std::size_t(k));
               }
               continue;
             }
@@ -882,11 +894,13 @@ void System::rebuild() {
               } else {
                 if (j < i || rank(j) > 0) continue;
               }
-              consider(out.data(), m, i, j);
+              consider(out.data(), m, touching, i, j);
             }
           }
         }
       }
+      work[i + 1] = kWorkParticle + double(m - std::size_t(nl.start[i])) +
+                    (kWorkContact - kWorkEntry) * touching;
     }
     out.resize(m);
   });
@@ -900,10 +914,14 @@ void System::rebuild() {
     std::copy(parts[t].begin(), parts[t].end(), nl.partner.begin() + base[t]);
   });
 
+  nl.hx.clear(), nl.hy.clear(), nl.hz.clear();
   if (hist) {
     const std::size_t m = nl.partner.size();
-    nl.hx.assign(m, 0), nl.hy.assign(m, 0), nl.hz.assign(m, 0);
-    if (!old.start.empty()) {
+    if (old.start.empty()) {
+      nl.hx.assign(m, 0), nl.hy.assign(m, 0), nl.hz.assign(m, 0);
+    } else {
+      // Every entry is written below (a new pair's history is zero), on the threads.
+      nl.hx.resize(m), nl.hy.resize(m), nl.hz.resize(m);
       // Old indices of new particles (identity without reordering). A reordered pair may have
       // changed owner; its history is then found under the other particle, with the sign
       // flipped (the elastic displacement of i relative to j is minus that of j relative to i).
@@ -914,6 +932,7 @@ void System::rebuild() {
           const auto ob = old.start[oi], oe = old.start[oi + 1];
           for (auto e = nl.start[i]; e < nl.start[i + 1]; ++e) {
             const std::int32_t oj = old_of(nl.partner[e]);
+            nl.hx[e] = 0, nl.hy[e] = 0, nl.hz[e] = 0;
             bool found = false;
             for (auto o = ob; o < oe && !found; ++o) {
               if (old.partner[o] == oj) {
@@ -932,7 +951,8 @@ void System::rebuild() {
       });
     }
   }
-  balance_ranges();
+  spare_list_ = std::move(old);
+  balance_ranges(true);
 }
 
 template <bool kTangential>

@@ -176,7 +176,11 @@ class System {
   void rebuild();
   bool needs_rebuild();
   void assign_layers();
-  void balance_ranges();
+  // work_known: work_ holds each particle's work (the search's count, right after a rebuild).
+  void balance_ranges(bool work_known = false);
+  // The work of a particle for the balance: its own update, and per list entry (a contact
+  // costs about six times a pair that does not touch).
+  static constexpr double kWorkParticle = 2, kWorkEntry = 1, kWorkContact = 6;
   void index_ranges();  // owner_, runs_, lid_idx_ and free_ for the current list and ranges
   void permute(const std::vector<std::int32_t>& perm);
   // Forces at the current positions; kick_h != 0 also gives each free particle (not
@@ -250,6 +254,8 @@ class System {
   std::vector<double> max_overlap_, lid_part_;      // per range
   std::vector<std::vector<std::int32_t>> lid_idx_;  // per range: the lid's particles, ascending
   std::vector<std::vector<double>> permute_tmp_;    // per thread, reused at every rebuild
+  NeighborList spare_list_;                         // the list before last: reused buffers
+  std::vector<double> work_;                        // balance_ranges' work, then its sums
   std::vector<std::uint8_t> search_flags_;          // per particle, rebuilt at every rebuild
   std::vector<std::vector<std::int32_t>> search_parts_;  // per search part: its partners
   // Per range: the pair loop's batch of touching pairs (ContactBatch in system.cpp).
