@@ -1,6 +1,7 @@
 # JSON and HTTP mapping, and the command line: the outermost layer.
 add_library(segscale_api
   json/scene_json.cpp
+  json/campaign.cpp
   json/result_json.cpp
   json/result_h5.cpp
   cli/commands.cpp

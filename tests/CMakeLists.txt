@@ -17,6 +17,7 @@ segscale_test(continuum_scene_test engine/scene/continuum_scene_test.cpp segscal
 segscale_test(presets_test engine/scene/presets_test.cpp segscale_engine)
 segscale_test(stability_test engine/scene/stability_test.cpp segscale_engine)
 segscale_test(scene_json_test api/json/scene_json_test.cpp segscale_api)
+segscale_test(campaign_test api/json/campaign_test.cpp segscale_api)
 segscale_test(commands_test api/cli/commands_test.cpp segscale_api)
 segscale_test(report_test api/cli/report_test.cpp segscale_api)
 

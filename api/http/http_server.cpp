@@ -10,6 +10,7 @@
 #include <thread>
 
 #include "api/cli/commands.h"
+#include "api/json/campaign.h"
 #include "api/json/scene_json.h"
 #include "engine/scene/presets.h"
 #include "engine/scene/stability.h"
@@ -341,124 +342,48 @@ Status serve(const ServeConfig& cfg) {
     } catch (const json::parse_error& e) {
       return problem(res, 400, "invalid campaign", std::string("malformed JSON: ") + e.what());
     }
-    if (!body.is_object())
-      return problem(res, 400, "invalid campaign", "a campaign must be a JSON object");
-    for (const auto& [k, v] : body.items()) {
-      if (k != "preset" && k != "scale" && k != "replicas" && k != "overrides" &&
-          k != "tolerance") {
-        return problem(
-            res, 400, "invalid campaign",
-            "unknown field '" + k + "' (allowed: preset, scale, replicas, overrides, tolerance)",
-            k);
-      }
-    }
-    if (body.value("preset", std::string("paper")) != "paper") {
-      return problem(res, 400, "invalid campaign",
-                     "preset must be 'paper' (the study of the paper)", "preset");
-    }
-    const json scale = body.value("scale", json("quick"));
-    if (!scale.is_string() || (scale != "quick" && scale != "paper")) {
-      return problem(res, 400, "invalid campaign", "scale must be 'quick' or 'paper'", "scale");
-    }
-    const json reps = body.value("replicas", json(5));
-    if (!reps.is_number_integer() || reps.get<int>() < 1 || reps.get<int>() > 20) {
-      return problem(res, 400, "invalid campaign", "replicas must be an integer in [1, 20]",
-                     "replicas");
-    }
-    const json overrides = body.value("overrides", json::object());
-    if (!overrides.is_object())
-      return problem(res, 400, "invalid campaign", "overrides must be an object of dem fields",
-                     "overrides");
-    const json tol = body.value("tolerance", json(0.3));
-    json notes = json::array(), intruders = json::array(), mixtures = json::object(),
-         compares = json::object();
-    // Validate every dem job first, so a bad override creates nothing.
-    std::vector<std::pair<std::string, json>> dem_jobs;  // key, canonical scene
-    auto add_dem = [&](const std::string& preset, int seed) -> bool {
-      json sc = {{"kind", "dem"},
-                 {"preset", preset},
-                 {"scale", scale},
-                 {"seed", seed},
-                 {"overrides", overrides}};
-      auto parsed = parse_scene(sc);
-      if (!parsed.is_ok()) {
-        problem(res, 400, "invalid campaign", preset + ": " + parsed.status().message(),
-                "overrides", problems_json(parsed.status()));
-        return false;
-      }
-      // A case the stability check refuses at its dt (a small intruder's contacts) first
-      // sub-steps its intruder, which keeps the bulk at the preset's dt; failing that, the
-      // whole cell takes the dt the check recommends.
-      if (!analyse_stability(std::get<DemScene>(parsed.value())).runnable) {
-        json sub = sc;
-        sub["overrides"]["intruder_substeps"] = "auto";
-        auto with_sub = parse_scene(sub);
-        if (with_sub.is_ok() && analyse_stability(std::get<DemScene>(with_sub.value())).runnable) {
-          parsed = std::move(with_sub);
-          if (seed == 1)
-            notes.push_back(preset +
-                            " runs with intruder_substeps: auto (its intruder's contacts are "
-                            "refused at the preset's dt; the bulk keeps it)");
-        } else {
-          sc["overrides"]["dt_s"] = "auto";
-          parsed = parse_scene(sc);
-          if (seed == 1)
-            notes.push_back(preset + " runs with dt_s: auto (the stability check refuses its dt)");
-        }
-      }
-      dem_jobs.emplace_back(preset + "/" + std::to_string(seed), to_json(parsed.value()));
-      return true;
-    };
-    for (const char* p : {"S1", "S2", "S3", "S4", "S5", "L1", "L2", "L3", "L4", "L5"}) {
-      for (int r = 1; r <= reps.get<int>(); ++r) {
-        if (!add_dem(p, r)) return;
-      }
-    }
-    for (const char* p : {"M1", "M2", "M3"}) {
-      if (!add_dem(p, 1)) return;
-    }
-    // Room for all of it first (dem jobs, the analysis, a comparison per mixture), so that a
-    // full queue refuses the campaign whole instead of keeping the half it had taken.
-    const auto mixtures_n = std::count_if(dem_jobs.begin(), dem_jobs.end(),
-                                          [](const auto& kv) { return kv.first[0] == 'M'; });
-    const long long needed = (long long)dem_jobs.size() + 1 + mixtures_n,
-                    room = queue.free_places();
+    auto planned = plan_campaign(body);
+    if (const auto* p = std::get_if<CampaignProblem>(&planned))
+      return problem(res, 400, "invalid campaign", p->detail, p->field, p->problems);
+    const auto& plan = std::get<CampaignPlan>(planned);
+    // Room for all of it first, so that a full queue refuses the campaign whole instead of
+    // keeping the half it had taken.
+    const long long needed = plan.places(), room = queue.free_places();
     if (room < needed) {
       return problem(res, 503, "queue full",
                      "the campaign needs " + std::to_string(needed) + " places in the queue and " +
                          std::to_string(room) + " are free (serve --max-queued)");
     }
+    json intruders = json::array(), mixtures = json::object(), compares = json::object();
     std::vector<std::string> intruder_ids;
-    for (const auto& [key, sc] : dem_jobs) {
-      auto job = queue.submit("dem", sc.dump(), false);
+    for (const auto& d : plan.intruders) {
+      auto job = queue.submit("dem", d.scene.dump(), false);
       if (!job.is_ok()) return problem(res, 503, "queue full", job.status().message());
-      if (key[0] == 'M')
-        mixtures[key.substr(0, 2)] = job.value().id;
-      else
-        intruders.push_back(job.value().id), intruder_ids.push_back(job.value().id);
+      intruders.push_back(job.value().id), intruder_ids.push_back(job.value().id);
     }
-    json an_scene = {
-        {"kind", "analysis"}, {"jobs", intruder_ids}, {"tolerance", tol}, {"min_samples", 5}};
-    auto an_parsed = parse_scene(an_scene);
-    if (!an_parsed.is_ok())
-      return problem(res, 400, "invalid campaign", an_parsed.status().message(), "tolerance");
-    auto analysis =
-        queue.submit("analysis", to_json(an_parsed.value()).dump(), false, nullptr, intruder_ids);
+    for (const auto& d : plan.mixtures) {
+      auto job = queue.submit("dem", d.scene.dump(), false);
+      if (!job.is_ok()) return problem(res, 503, "queue full", job.status().message());
+      mixtures[d.preset] = job.value().id;
+    }
+    auto analysis = queue.submit("analysis", plan.analysis_scene(intruder_ids).dump(), false,
+                                 nullptr, intruder_ids);
     if (!analysis.is_ok()) return problem(res, 503, "queue full", analysis.status().message());
     for (const auto& [m, id] : mixtures.items()) {
-      const json cs = {{"kind", "compare"}, {"dem_job", id}, {"analysis_job", analysis.value().id}};
-      auto c = queue.submit("compare", to_json(parse_scene(cs).value()).dump(), false, nullptr,
-                            {id.get<std::string>(), analysis.value().id});
+      const std::string dem_id = id;
+      auto c =
+          queue.submit("compare", CampaignPlan::compare_scene(dem_id, analysis.value().id).dump(),
+                       false, nullptr, {dem_id, analysis.value().id});
       if (!c.is_ok()) return problem(res, 503, "queue full", c.status().message());
       compares[m] = c.value().id;
     }
     const std::string cid = queue.new_campaign_id();
     const json spec = {{"id", cid},
                        {"preset", "paper"},
-                       {"scale", scale},
-                       {"replicas", reps},
-                       {"overrides", overrides},
-                       {"notes", notes},
+                       {"scale", plan.scale},
+                       {"replicas", plan.replicas},
+                       {"overrides", plan.overrides},
+                       {"notes", plan.notes},
                        {"jobs",
                         {{"intruder", intruders},
                          {"mixture", mixtures},

@@ -95,6 +95,11 @@ check "throughput metric" 1 "$rate"
 # the analysis after the intruder jobs, a comparison after each mixture and the analysis.
 check "bad campaign" 400 "$(code "${auth[@]}" -X POST -d '{"preset":"paper","replicas":0}' "$url/v1/campaigns")"
 check "bad campaign override" 400 "$(code "${auth[@]}" -X POST -d '{"overrides":{"width_m":-1}}' "$url/v1/campaigns")"
+# A bad analysis tolerance is refused before any of the campaign's dem jobs is queued.
+alljobs() { curl -s "${auth[@]}" "$url/v1/jobs?limit=1000" | python3 -c 'import json,sys; print(len(json.load(sys.stdin)["jobs"]))'; }
+before=$(alljobs)
+check "campaign with a bad tolerance" 400 "$(code "${auth[@]}" -X POST -d '{"preset":"paper","replicas":1,"tolerance":-1}' "$url/v1/campaigns")"
+check "nothing of the bad campaign queued" "$before" "$(alljobs)"
 camp=$(curl -s "${auth[@]}" -X POST -d '{"preset":"paper","scale":"quick","replicas":1,"overrides":{"length_m":0.01,"height_m":0.05,"settle_s":0.05,"duration_s":0.05,"sample_every_s":0.01}}' "$url/v1/campaigns" | python3 -c 'import json,sys; print(json.load(sys.stdin)["id"])')
 for _ in $(seq 900); do
   cs=$(curl -s "${auth[@]}" "$url/v1/campaigns/$camp" | python3 -c 'import json,sys; print(json.load(sys.stdin)["state"])')
