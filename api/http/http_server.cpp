@@ -72,7 +72,15 @@ json openapi() {
                  {{ok, {{"description", "success"}}},
                   {"default", {{"description", "problem+json error"}}}}}};
   };
-  return {
+  auto with_body = [](json o, const char* schema) {
+    o["requestBody"] = {
+        {"required", true},
+        {"content",
+         {{"application/json",
+           {{"schema", {{"$ref", std::string("#/components/schemas/") + schema}}}}}}}};
+    return o;
+  };
+  json doc = {
       {"openapi", "3.0.3"},
       {"info",
        {{"title", "segscale"},
@@ -82,50 +90,49 @@ json openapi() {
       {"components",
        {{"securitySchemes", {{"bearer", {{"type", "http"}, {"scheme", "bearer"}}}}},
         {"schemas",
-         {{"Job",
-           {{"type", "object"},
-            {"properties",
-             {{"id", {{"type", "string"}}},
-              {"kind", {{"type", "string"}}},
-              {"state",
-               {{"type", "string"},
-                {"enum", {"queued", "running", "succeeded", "failed", "cancelled"}}}},
-              {"progress", {{"type", "object"}}},
-              {"created_at", {{"type", "string"}}},
-              {"started_at", {{"type", "string"}}},
-              {"finished_at", {{"type", "string"}}},
-              {"error", {{"type", "string"}}}}}}},
-          {"Problem",
-           {{"type", "object"},
-            {"properties",
-             {{"type", {{"type", "string"}}},
-              {"title", {{"type", "string"}}},
-              {"status", {{"type", "integer"}}},
-              {"detail", {{"type", "string"}}},
-              {"field", {{"type", "string"}}}}}}},
-          {"Scene",
-           {{"type", "object"},
-            {"required", {"kind"}},
-            {"properties",
-             {{"kind",
-               {{"type", "string"}, {"enum", {"dem", "continuum", "analysis", "compare"}}}}}}}}}}}},
+         {
+             {"Job",
+              {{"type", "object"},
+               {"properties",
+                {{"id", {{"type", "string"}}},
+                 {"kind", {{"type", "string"}}},
+                 {"state",
+                  {{"type", "string"},
+                   {"enum", {"queued", "running", "succeeded", "failed", "cancelled"}}}},
+                 {"progress", {{"type", "object"}}},
+                 {"created_at", {{"type", "string"}}},
+                 {"started_at", {{"type", "string"}}},
+                 {"finished_at", {{"type", "string"}}},
+                 {"error", {{"type", "string"}}}}}}},
+             {"Problem",
+              {{"type", "object"},
+               {"properties",
+                {{"type", {{"type", "string"}}},
+                 {"title", {{"type", "string"}}},
+                 {"status", {{"type", "integer"}}},
+                 {"detail", {{"type", "string"}}},
+                 {"field", {{"type", "string"}}}}}}},
+         }}}},
       {"security", {{{"bearer", json::array()}}}},
       {"paths",
        {{"/v1/jobs",
          {{"post",
-           op("submit a scene (?rerun=true forces a new job for an identical scene)", "201")},
+           with_body(
+               op("submit a scene (?rerun=true: a new job even for an identical scene)", "201"),
+               "Scene")},
           {"get", op("list jobs (?state=&limit=&cursor=)", "200")}}},
         {"/v1/jobs/{id}", {{"get", op("one job", "200")}, {"delete", op("cancel a job", "202")}}},
         {"/v1/jobs/{id}/result", {{"get", op("the job's summary JSON", "200")}}},
         {"/v1/jobs/{id}/result.h5", {{"get", op("the job's HDF5 result file", "200")}}},
-        {"/v1/campaigns",
-         {{"post", op("submit the paper's study: {preset, scale, replicas, overrides, tolerance}",
-                      "201")}}},
+        {"/v1/campaigns", {{"post", with_body(op("submit the paper's study", "201"), "Campaign")}}},
         {"/v1/campaigns/{id}", {{"get", op("a campaign, its jobs' states and its result", "200")}}},
         {"/v1/presets", {{"get", op("presets and scales", "200")}}},
         {"/v1/health", {{"get", op("liveness and readiness (no token needed)", "200")}}},
         {"/v1/metrics", {{"get", op("Prometheus text format", "200")}}},
         {"/v1/openapi.json", {{"get", op("this document", "200")}}}}}};
+  doc["components"]["schemas"].update(scene_schemas());
+  doc["components"]["schemas"]["Campaign"] = campaign_schema();
+  return doc;
 }
 
 }  // namespace

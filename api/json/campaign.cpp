@@ -20,6 +20,17 @@ json CampaignPlan::compare_scene(const std::string& dem_id, const std::string& a
   return to_json(parse_scene(j).value());
 }
 
+json campaign_schema() {
+  return {{"type", "object"},
+          {"additionalProperties", false},
+          {"properties",
+           {{"preset", {{"type", "string"}, {"enum", {"paper"}}}},
+            {"scale", {{"type", "string"}, {"enum", {"quick", "paper"}}}},
+            {"replicas", {{"type", "integer"}, {"minimum", 1}, {"maximum", kMaxReplicas}}},
+            {"overrides", {{"$ref", "#/components/schemas/DemOverrides"}}},
+            {"tolerance", scene_schemas()["AnalysisScene"]["properties"]["tolerance"]}}}};
+}
+
 std::variant<CampaignPlan, CampaignProblem> plan_campaign(const json& body) {
   auto refuse = [](std::string detail, std::string field = "", json problems = nullptr) {
     return CampaignProblem{std::move(detail), std::move(field), std::move(problems)};
@@ -39,8 +50,9 @@ std::variant<CampaignPlan, CampaignProblem> plan_campaign(const json& body) {
     return refuse("scale must be 'quick' or 'paper'", "scale");
   plan.replicas = body.value("replicas", json(5));
   if (!plan.replicas.is_number_integer() || plan.replicas.get<int>() < 1 ||
-      plan.replicas.get<int>() > 20) {
-    return refuse("replicas must be an integer in [1, 20]", "replicas");
+      plan.replicas.get<int>() > kMaxReplicas) {
+    return refuse("replicas must be an integer in [1, " + std::to_string(kMaxReplicas) + "]",
+                  "replicas");
   }
   plan.overrides = body.value("overrides", json::object());
   if (!plan.overrides.is_object())

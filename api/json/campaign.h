@@ -44,4 +44,9 @@ struct CampaignProblem {
 // the dt the check recommends. Either is said in notes.
 std::variant<CampaignPlan, CampaignProblem> plan_campaign(const nlohmann::json& body);
 
+inline constexpr int kMaxReplicas = 20;
+
+// The request's OpenAPI 3 schema (its overrides: scene_schemas()' DemOverrides).
+nlohmann::json campaign_schema();
+
 }  // namespace segscale::api

@@ -44,9 +44,24 @@ constexpr DemDouble kDemDoubles[] = {
     {"bin_width_m", &DemScene::bin_width_m},
 };
 
-constexpr const char* kDemSpecial[] = {
-    "seed",    "intruder", "small_fraction",   "intruder_start_z_frac",
-    "damping", "dt_s",     "intruder_substeps"};
+// The other dem fields, each with its JSON schema (for the OpenAPI document: scene_schemas),
+// kept in one table with the names the parser accepts so that the two cannot drift apart.
+struct DemSpecial {
+  const char* name;
+  const char* schema;
+};
+constexpr DemSpecial kDemSpecial[] = {
+    {"seed", R"({"type": "integer", "minimum": 0})"},
+    {"intruder", R"({"type": "string", "enum": ["none", "small", "large"]})"},
+    {"small_fraction", R"({"type": "number", "description": "mixtures only"})"},
+    {"intruder_start_z_frac",
+     R"({"type": "number", "description": "intruder scenes only: start height / bed height"})"},
+    {"damping", R"({"type": "string", "enum": ["absolute", "per_effective_mass"]})"},
+    {"dt_s", R"({"oneOf": [{"type": "number"}, {"type": "string", "enum": ["auto"]}]})"},
+    {"intruder_substeps",
+     R"({"oneOf": [{"type": "integer", "minimum": 1, "maximum": 64},
+                   {"type": "string", "enum": ["auto"]}]})"}};
+static_assert(kMaxIntruderSubsteps == 64, "intruder_substeps' schema above");
 
 struct ContinuumDouble {
   const char* name;
@@ -148,7 +163,7 @@ bool is_dem_field(const std::string& k) {
   return std::any_of(std::begin(kDemDoubles), std::end(kDemDoubles),
                      [&](const DemDouble& f) { return k == f.name; }) ||
          std::any_of(std::begin(kDemSpecial), std::end(kDemSpecial),
-                     [&](const char* f) { return k == f; });
+                     [&](const DemSpecial& f) { return k == f.name; });
 }
 
 // Reads a merged, complete dem object into a scene. `path_of` maps a key to the JSON path the
@@ -365,11 +380,9 @@ Result<Scene> parse_continuum(const json& j) {
         }
       }
     } else {
-      shape.unknown(k,
-                    "a continuum scene takes phibar_s, small_diameter_m, large_diameter_m, "
-                    "height_m, A1, B1, diffusivity_coef, shear_u0_mps, shear_lambda_m, p0_pa, "
-                    "solids_fraction, density_kgm3, gravity_mps2, t_end_s, output_times_s, "
-                    "cells, rtol, atol");
+      std::string hint = "a continuum scene takes";
+      for (const auto& d : kContinuumDoubles) hint += std::string(" ") + d.name + ",";
+      shape.unknown(k, hint + " output_times_s, cells");
     }
   }
   if (!j.contains("phibar_s")) {
@@ -467,11 +480,71 @@ const std::vector<std::string>& dem_field_names() {
   static const std::vector<std::string> names = [] {
     std::vector<std::string> v;
     for (const auto& f : kDemDoubles) v.emplace_back(f.name);
-    for (const char* f : kDemSpecial) v.emplace_back(f);
+    for (const auto& f : kDemSpecial) v.emplace_back(f.name);
     std::sort(v.begin(), v.end());
     return v;
   }();
   return names;
+}
+
+json scene_schemas() {
+  auto object = [](json props, json required = json::array()) {
+    json o = {
+        {"type", "object"}, {"properties", std::move(props)}, {"additionalProperties", false}};
+    if (!required.empty()) o["required"] = std::move(required);
+    return o;
+  };
+  auto kind = [](const char* k) { return json{{"type", "string"}, {"enum", {k}}}; };
+  const json number = {{"type", "number"}};
+  json dem = json::object();
+  for (const auto& f : kDemDoubles) dem[f.name] = number;
+  for (const auto& f : kDemSpecial) dem[f.name] = json::parse(f.schema);
+  json presets = json::array(), scales = json::array();
+  for (const auto& p : dem_presets()) presets.push_back(p.name);
+  for (const auto& p : dem_scales()) scales.push_back(p.name);
+  json dem_scene = dem;
+  dem_scene["kind"] = kind("dem");
+  dem_scene["preset"] = {{"type", "string"}, {"enum", presets}};
+  dem_scene["scale"] = {{"type", "string"}, {"enum", scales}, {"description", "with preset"}};
+  dem_scene["overrides"] = {{"$ref", "#/components/schemas/DemOverrides"}};
+  // A null override takes the field out of the preset's scene.
+  json nullable = json::object();
+  for (const auto& [k, v] : dem.items()) nullable[k] = {{"oneOf", {v, {{"type", "null"}}}}};
+  json continuum = {{"kind", kind("continuum")},
+                    {"cells", {{"type", "integer"}, {"minimum", 1}}},
+                    {"output_times_s", {{"type", "array"}, {"items", number}}}};
+  for (const auto& f : kContinuumDoubles) continuum[f.name] = number;
+  const json analysis = {
+      {"kind", kind("analysis")},
+      {"jobs", {{"type", "array"}, {"minItems", 1}, {"items", {{"type", "string"}}}}},
+      {"tolerance", {{"type", "number"}, {"exclusiveMinimum", 0}, {"exclusiveMaximum", 10}}},
+      {"min_samples", {{"type", "integer"}, {"minimum", 1}}}};
+  const json compare = {{"kind", kind("compare")},
+                        {"dem_job", {{"type", "string"}}},
+                        {"analysis_job", {{"type", "string"}}},
+                        {"A1", number},
+                        {"B1", number},
+                        {"I_lo", number},
+                        {"I_hi", number},
+                        {"shear", {{"type", "string"}, {"enum", {"dem", "paper"}}}}};
+  auto ref = [](const char* name) {
+    return json{{"$ref", std::string("#/components/schemas/") + name}};
+  };
+  return {{"DemScene", object(dem_scene, {"kind"})},
+          {"DemOverrides", object(nullable)},
+          {"ContinuumScene", object(continuum, {"kind", "phibar_s"})},
+          {"AnalysisScene", object(analysis, {"kind", "jobs"})},
+          {"CompareScene", object(compare, {"kind", "dem_job"})},
+          {"Scene",
+           {{"oneOf",
+             {ref("DemScene"), ref("ContinuumScene"), ref("AnalysisScene"), ref("CompareScene")}},
+            {"discriminator",
+             {{"propertyName", "kind"},
+              {"mapping",
+               {{"dem", "#/components/schemas/DemScene"},
+                {"continuum", "#/components/schemas/ContinuumScene"},
+                {"analysis", "#/components/schemas/AnalysisScene"},
+                {"compare", "#/components/schemas/CompareScene"}}}}}}}};
 }
 
 Result<Scene> parse_scene(const json& j) {

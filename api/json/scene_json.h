@@ -51,4 +51,10 @@ nlohmann::json problems_json(const Status& status);
 // Every dem field name accepted in a scene or in its overrides.
 const std::vector<std::string>& dem_field_names();
 
+// OpenAPI 3 component schemas of the scenes (DemScene and its DemOverrides, ContinuumScene,
+// AnalysisScene, CompareScene, and Scene: one of them by kind), built from the parser's own
+// field tables.
+// Types and enums only: the physical ranges are the engine's validation, reported per field.
+nlohmann::json scene_schemas();
+
 }  // namespace segscale::api

@@ -29,6 +29,7 @@ check "health without token" 200 "$(code "$url/v1/health")"
 check "jobs without token" 401 "$(code "$url/v1/jobs")"
 check "wrong token" 401 "$(code -H 'Authorization: Bearer nope' "$url/v1/jobs")"
 check "openapi" 200 "$(code "${auth[@]}" "$url/v1/openapi.json")"
+check "openapi scene schemas" "True True" "$(curl -s "${auth[@]}" "$url/v1/openapi.json" | python3 -c 'import json,sys; d=json.load(sys.stdin); s=d["components"]["schemas"]; print("dt_s" in s["DemOverrides"]["properties"], d["paths"]["/v1/jobs"]["post"]["requestBody"]["content"]["application/json"]["schema"]["$ref"] == "#/components/schemas/Scene")')"
 check "presets" 200 "$(code "${auth[@]}" "$url/v1/presets")"
 
 # Bad inputs: each a 4xx with a problem body, and the daemon keeps serving.

@@ -136,5 +136,26 @@ TEST(Campaign, AnalysisAndComparisonScenesAreCanonical) {
   EXPECT_EQ(std::get<CompareRequest>(c.value()).analysis_job, "jA");
 }
 
+// The OpenAPI schema of the request against plan_campaign: each property it names is taken
+// (with a value inside the schema's range) and the schema's bounds on replicas are the plan's.
+TEST(Campaign, SchemaNamesWhatThePlanTakes) {
+  const json schema = campaign_schema();
+  EXPECT_EQ(schema["additionalProperties"], false);
+  const json good = {{"preset", "paper"},
+                     {"scale", "quick"},
+                     {"replicas", 1},
+                     {"overrides", json::object()},
+                     {"tolerance", 0.3}};
+  for (const auto& [k, _] : schema["properties"].items()) {
+    ASSERT_TRUE(good.contains(k)) << k;
+    auto r = plan_campaign({{k, good[k]}});
+    EXPECT_TRUE(std::holds_alternative<CampaignPlan>(r)) << k;
+  }
+  EXPECT_EQ(schema["properties"].size(), good.size());
+  const int most = schema["properties"]["replicas"]["maximum"];
+  EXPECT_TRUE(std::holds_alternative<CampaignPlan>(plan_campaign({{"replicas", most}})));
+  EXPECT_EQ(refused({{"replicas", most + 1}}).field, "replicas");
+}
+
 }  // namespace
 }  // namespace segscale::api

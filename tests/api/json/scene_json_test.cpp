@@ -4,6 +4,8 @@
 
 #include <gtest/gtest.h>
 
+#include <set>
+
 #include "engine/scene/stability.h"
 
 namespace segscale::api {
@@ -208,6 +210,75 @@ TEST(SceneJson, AnalysisAndCompareRequests) {
   EXPECT_EQ(first_field(
                 nlohmann::json::parse(R"({"kind":"compare","dem_job":"m","I_lo":0.2,"I_hi":0.1})")),
             "I_hi");
+}
+
+// The OpenAPI schemas (scene_schemas) against the parser: every property a schema names is a
+// field the parser takes for that kind (never "unknown field"), every dem field the parser
+// takes is in the dem schema and its overrides, every continuum field the parser lists in its
+// hint is in the continuum schema, and a preset's canonical scene uses only schema names.
+TEST(SceneJson, OpenApiSchemasListEveryFieldTheParserTakes) {
+  const json schemas = scene_schemas();
+  auto unknown = [](const json& scene, const std::string& field) {
+    const auto r = parse_scene(scene);
+    if (r.is_ok()) return false;
+    for (const auto& p : r.status().problems()) {
+      if (p.message.rfind("unknown field '" + field + "'", 0) == 0) return true;
+    }
+    return false;
+  };
+  auto names = [](const json& schema) {
+    std::set<std::string> v;
+    for (const auto& [k, _] : schema["properties"].items()) v.insert(k);
+    return v;
+  };
+  const std::pair<const char*, const char*> kinds[] = {{"DemScene", "dem"},
+                                                       {"ContinuumScene", "continuum"},
+                                                       {"AnalysisScene", "analysis"},
+                                                       {"CompareScene", "compare"}};
+  for (const auto& [schema, kind] : kinds) {
+    ASSERT_TRUE(schemas.contains(schema)) << schema;
+    EXPECT_EQ(schemas[schema]["additionalProperties"], false);
+    for (const auto& k : names(schemas[schema])) {
+      EXPECT_FALSE(unknown({{"kind", kind}, {k, 1}}, k)) << kind << "." << k;
+    }
+    EXPECT_TRUE(unknown({{"kind", kind}, {"no_such_field", 1}}, "no_such_field")) << kind;
+    EXPECT_EQ(schemas["Scene"]["discriminator"]["mapping"][kind],
+              std::string("#/components/schemas/") + schema);
+  }
+  const auto dem = names(schemas["DemScene"]), overrides = names(schemas["DemOverrides"]);
+  for (const auto& k : dem_field_names()) {
+    EXPECT_TRUE(dem.count(k)) << k;
+    EXPECT_TRUE(overrides.count(k)) << k;
+    EXPECT_FALSE(
+        unknown({{"kind", "dem"}, {"preset", "L2"}, {"overrides", {{k, 1}}}}, "overrides." + k))
+        << k;
+  }
+  EXPECT_EQ(overrides.size(), dem_field_names().size());
+  EXPECT_EQ(dem.size(), dem_field_names().size() + 4);  // kind, preset, scale, overrides
+  // The continuum parser's hint is built from its table: each name in it has a schema.
+  const auto r = parse_scene({{"kind", "continuum"}, {"no_such_field", 1}});
+  ASSERT_FALSE(r.is_ok());
+  const std::string allowed = r.status().problems().front().allowed;
+  ASSERT_NE(allowed.find(" takes "), std::string::npos) << allowed;
+  const std::string hint = allowed.substr(allowed.find(" takes ") + 7);
+  std::set<std::string> listed;
+  for (std::size_t a = 0, b; (a = hint.find_first_not_of(" ,", a)) != std::string::npos; a = b) {
+    b = hint.find_first_of(" ,", a);
+    listed.insert(hint.substr(a, b - a));
+  }
+  const auto continuum = names(schemas["ContinuumScene"]);
+  for (const auto& k : listed) EXPECT_TRUE(continuum.count(k)) << k << " has no schema";
+  EXPECT_GT(listed.size(), 10u);
+  for (const auto& k : continuum) {
+    if (k != "kind") {
+      EXPECT_TRUE(listed.count(k)) << k << " not in the hint: " << hint;
+    }
+  }
+  for (const char* preset : {"L2", "M1", "S3"}) {
+    const json canonical =
+        to_json(parse_scene({{"kind", "dem"}, {"preset", preset}, {"scale", "paper"}}).value());
+    for (const auto& [k, _] : canonical.items()) EXPECT_TRUE(dem.count(k)) << preset << "." << k;
+  }
 }
 
 }  // namespace
