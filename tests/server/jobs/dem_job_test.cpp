@@ -79,6 +79,8 @@ TEST(DemJob, UnstableSceneIsRefusedWithTheReason) {
 }  // namespace
 }  // namespace segscale::server
 
+#include <optional>
+
 #include "storage/snapshot_file.h"
 
 namespace segscale::server {
@@ -108,6 +110,49 @@ TEST(DemJob, ResumesFromADiskSnapshotOnTheSameTrajectory) {
   EXPECT_EQ(full.value().raw.intruder.back().z_m, resumed.value().raw.intruder.back().z_m);
   EXPECT_EQ(full.value().raw.samples.back().plane_fz_n,
             resumed.value().raw.samples.back().plane_fz_n);
+  EXPECT_EQ(full.value().profile.pressure_pa, resumed.value().profile.pressure_pa);
+}
+
+// What the daemon's shutdown (SIGTERM) does to a running dem job: its cancel token is set,
+// the job stops within 200 steps and saves the state it reached, and the next start resumes
+// from that snapshot. The resumed run must end on the uninterrupted run's trajectory, bit for
+// bit (the snapshot holds every particle, the list with its histories and the outputs so
+// far), and nothing before the stop may be lost or counted twice.
+TEST(DemJob, StoppedMidShearResumesFromItsSnapshotOnTheSameTrajectory) {
+  auto s = testing::small_cell("L2");
+  s.duration_s = 0.05;
+  auto full = run_dem_job(s, 1, nullptr, {}, {});
+  ASSERT_TRUE(full.is_ok()) << full.status().message();
+
+  CancelToken cancel{false};
+  long long stopped_after = -1;
+  ProgressSink progress = [&](const ProgressEvent& e) {
+    if (e.phase == "shear" && e.step >= 2000 && !cancel.load()) cancel = true;
+  };
+  std::optional<dem::ShearCellState> kept;
+  DemJobOptions opts;
+  opts.save_snapshot = [&](const dem::ShearCellState& st) {
+    kept = st, stopped_after = st.phase_step;
+    return Status::ok();
+  };
+  auto stopped = run_dem_job(s, 1, &cancel, progress, opts);
+  ASSERT_FALSE(stopped.is_ok());
+  EXPECT_EQ(stopped.status().code(), Code::kCancelled);
+  ASSERT_TRUE(kept.has_value()) << "no snapshot at the stop";
+  EXPECT_GE(stopped_after, 2000);
+  EXPECT_LE(stopped_after, 2200);  // cancellation is polled every 200 steps
+  ASSERT_LT(stopped_after, full.value().steps);
+
+  DemJobOptions resume;
+  resume.resume = &*kept;
+  auto resumed = run_dem_job(s, 1, nullptr, {}, resume);
+  ASSERT_TRUE(resumed.is_ok()) << resumed.status().message();
+  const auto &a = full.value().raw, &b = resumed.value().raw;
+  ASSERT_EQ(a.samples.size(), b.samples.size());
+  ASSERT_EQ(a.intruder.size(), b.intruder.size());
+  EXPECT_EQ(a.intruder.back().z_m, b.intruder.back().z_m);
+  EXPECT_EQ(a.samples.back().plane_fz_n, b.samples.back().plane_fz_n);
+  EXPECT_EQ(a.samples.back().lid_z_m, b.samples.back().lid_z_m);
   EXPECT_EQ(full.value().profile.pressure_pa, resumed.value().profile.pressure_pa);
 }
 
