@@ -1102,7 +1102,7 @@ void System::compute_forces(PlaneForces* planes, double kick_h, bool drift_next)
       }
     }
     lid_part_[t] = lid_fz;
-    if (drift_next) drift_range(t, b, e);  // while the range's particles are in this cache
+    if (drift_next) drift_range(t, b, e);  // the next step's, in this job: one hand-off less
   });
   lid.fz_n = 0;
   for (double f : lid_part_) lid.fz_n += f;  // in range order
