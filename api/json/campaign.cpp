@@ -49,8 +49,8 @@ std::variant<CampaignPlan, CampaignProblem> plan_campaign(const json& body) {
   if (!plan.scale.is_string() || (plan.scale != "quick" && plan.scale != "paper"))
     return refuse("scale must be 'quick' or 'paper'", "scale");
   plan.replicas = body.value("replicas", json(5));
-  if (!plan.replicas.is_number_integer() || plan.replicas.get<int>() < 1 ||
-      plan.replicas.get<int>() > kMaxReplicas) {
+  // Compared as JSON numbers: a huge integer must not wrap into the range as an int.
+  if (!plan.replicas.is_number_integer() || plan.replicas < 1 || plan.replicas > kMaxReplicas) {
     return refuse("replicas must be an integer in [1, " + std::to_string(kMaxReplicas) + "]",
                   "replicas");
   }

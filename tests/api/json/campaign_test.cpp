@@ -98,6 +98,8 @@ TEST(Campaign, RefusesEachBadFieldByName) {
       {{{"replicas", 21}}, "replicas"},
       {{{"replicas", 1.5}}, "replicas"},
       {{{"replicas", "3"}}, "replicas"},
+      {{{"replicas", 4294967301ULL}}, "replicas"},  // 2^32 + 5: 5 if it wrapped as an int
+      {{{"replicas", -4294967291LL}}, "replicas"},
       {{{"overrides", json::array()}}, "overrides"},
       {{{"tolerance", -1}}, "tolerance"},
       {{{"tolerance", 10}}, "tolerance"},
