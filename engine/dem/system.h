@@ -137,9 +137,9 @@ class System {
   // recorded (only on sampling steps: it costs a loop over the planes each contact spans).
   void step(PlaneForces* planes = nullptr) { steps(1, planes); }
   // n steps, the same bits as n calls of step(); planes (as in step()) for the last one only.
-  // Between two steps of the run the closing half kick of one, the opening half kick and drift
-  // of the next share a pass over the particles (one loop, and one hand-off between threads,
-  // a step less: see advance()).
+  // Between two steps of the call the closing half kick of one and the opening half kick and
+  // drift of the next run in one job on the threads (one hand-off between them a step less:
+  // see advance()).
   void steps(long long n, PlaneForces* planes = nullptr);
 
   const Particles& particles() const { return st_.p; }
