@@ -359,12 +359,12 @@ Status serve(const ServeConfig& cfg) {
                      "the campaign needs " + std::to_string(needed) + " places in the queue and " +
                          std::to_string(room) + " are free (serve --max-queued)");
     }
-    json intruders = json::array(), mixtures = json::object(), compares = json::object();
+    json mixtures = json::object(), compares = json::object();
     std::vector<std::string> intruder_ids;
     for (const auto& d : plan.intruders) {
       auto job = queue.submit("dem", d.scene.dump(), false);
       if (!job.is_ok()) return problem(res, 503, "queue full", job.status().message());
-      intruders.push_back(job.value().id), intruder_ids.push_back(job.value().id);
+      intruder_ids.push_back(job.value().id);
     }
     for (const auto& d : plan.mixtures) {
       auto job = queue.submit("dem", d.scene.dump(), false);
@@ -390,7 +390,7 @@ Status serve(const ServeConfig& cfg) {
                        {"overrides", plan.overrides},
                        {"notes", plan.notes},
                        {"jobs",
-                        {{"intruder", intruders},
+                        {{"intruder", intruder_ids},
                          {"mixture", mixtures},
                          {"analysis", analysis.value().id},
                          {"compare", compares}}}};

@@ -21,14 +21,19 @@ json CampaignPlan::compare_scene(const std::string& dem_id, const std::string& a
 }
 
 json campaign_schema() {
+  // The scale and the tolerance as the scenes' schemas have them (the dem scale without its
+  // "with preset" note: a campaign always has its preset).
+  const json scenes = scene_schemas();
+  json scale = scenes["DemScene"]["properties"]["scale"];
+  scale.erase("description");
   return {{"type", "object"},
           {"additionalProperties", false},
           {"properties",
            {{"preset", {{"type", "string"}, {"enum", {"paper"}}}},
-            {"scale", {{"type", "string"}, {"enum", {"quick", "paper"}}}},
+            {"scale", scale},
             {"replicas", {{"type", "integer"}, {"minimum", 1}, {"maximum", kMaxReplicas}}},
             {"overrides", {{"$ref", "#/components/schemas/DemOverrides"}}},
-            {"tolerance", scene_schemas()["AnalysisScene"]["properties"]["tolerance"]}}}};
+            {"tolerance", scenes["AnalysisScene"]["properties"]["tolerance"]}}}};
 }
 
 std::variant<CampaignPlan, CampaignProblem> plan_campaign(const json& body) {
