@@ -183,6 +183,43 @@ std::int32_t find_touching(std::int32_t k, std::int32_t ke, const std::int32_t* 
   return k;
 }
 
+// The neighbour search's inner loop for an ordinary particle of a reordered cell: candidates
+// k0 .. k1 - 1 (a run of consecutive particles), each appended to out at m when within the
+// cut-off, without a branch (k is always written, m moves on only for a partner: about one
+// candidate in six is, so a branch mispredicted at random). A big or sub-stepped candidate
+// (flags & 3) owns the pair itself, and two wall particles are never paired. The particle's own
+// values come in registers and the arrays as __restrict pointers: as a lambda reading them
+// through the System, a candidate took about 54 instructions (callgrind, paper L2).
+// Returns how many of the pairs listed touch (kCount: for the ranges' balance, which one range
+// does not need; the count is 6 of the loop's 45 instructions).
+struct SearchSelf {
+  double x, y, z, r;
+  std::uint8_t wall;  // the particle's wall bit (kWallBit in rebuild()), or 0
+};
+template <bool kCount>
+inline int scan_run(std::int32_t k0, std::int32_t k1, const SearchSelf& self, double skin, double L,
+                    double W, const double* __restrict x, const double* __restrict y,
+                    const double* __restrict z, const double* __restrict r,
+                    const std::uint8_t* __restrict flags, std::int32_t* __restrict out,
+                    std::size_t& m_io) {
+  std::size_t m = m_io;
+  int touching = 0;
+  for (std::int32_t k = k0; k < k1; ++k) {
+    const std::uint8_t f = flags[k];
+    const double dx = min_image(self.x - x[k], L);
+    const double dy = min_image(self.y - y[k], W);
+    const double dz = self.z - z[k];
+    const double rs = self.r + r[k], cut = rs + skin;
+    const double d2 = dx * dx + dy * dy + dz * dz;
+    const bool ok = ((f & 3) == 0) & ((f & self.wall) == 0) & (d2 < cut * cut);
+    out[m] = k;
+    m += std::size_t(ok);
+    if constexpr (kCount) touching += int(ok & (d2 < rs * rs));
+  }
+  m_io = m;
+  return touching;
+}
+
 // The opening half kick and the drift of particles [0, n) (the arrays start at the first):
 // v += h f / m, w += h T / I, x += dt v where free (System::free_) is 1; the others (walls, a
 // sub-stepped particle) keep their values. Branch-free selects over separate arrays, so that
@@ -684,11 +721,12 @@ void System::rebuild() {
   };
   const std::size_t ncell = std::size_t(nx) * ny * nz;
   std::vector<std::int32_t> cell_start(ncell + 1, 0), cell_items(n), cell_idx(n);
+  std::int32_t most = 0;  // the most particles in one cell
   for (std::size_t i = 0; i < n; ++i) {
     int cx, cy, cz;
     cell_of(i, cx, cy, cz);
     cell_idx[i] = std::int32_t((std::size_t(cz) * ny + cy) * nx + cx);
-    ++cell_start[cell_idx[i] + 1];
+    most = std::max(most, ++cell_start[cell_idx[i] + 1]);
   }
   for (std::size_t c = 0; c < ncell; ++c) cell_start[c + 1] += cell_start[c];
   {
@@ -786,6 +824,8 @@ void System::rebuild() {
   // owns only its pairs with higher indices, then skips every cell numbered below its own (half
   // of the 27), since all their particles have lower indices.
   const bool by_cell = !perm.empty();
+  const double skin = st_.skin_m;
+  const bool count = ranges_ > 1;  // balance_ranges counts touching pairs on more than one range
   std::vector<int> ox1, oy1;
   axis_offsets(1, nx, ox1), axis_offsets(1, ny, oy1);
   // Each thread lists the partners of its own range of i; the ranges are then concatenated in
@@ -828,6 +868,18 @@ void System::rebuild() {
       // periodic, so every such cell is numbered below its own), nor in the row below it in
       // its own layer unless that row wraps around: those rows are not visited at all.
       const bool half = by_cell && !big;
+      const SearchSelf own{p.x[i], p.y[i], p.z[i], p.radius[i], std::uint8_t(flags[i] & kWallBit)};
+      auto scan_cells = [&](std::int32_t k0, std::int32_t k1) {
+        if (count)
+          return scan_run<true>(k0, k1, own, skin, length_m_, width_m_, p.x.data(), p.y.data(),
+                                p.z.data(), p.radius.data(), flags, out.data(), m);
+        return scan_run<false>(k0, k1, own, skin, length_m_, width_m_, p.x.data(), p.y.data(),
+                               p.z.data(), p.radius.data(), flags, out.data(), m);
+      };
+      // Room for every candidate of the reordered rows at once (at most 2 x 3 rows of 3
+      // cells), instead of a check before each run.
+      if (half && out.size() < m + 18 * std::size_t(most))
+        out.resize(2 * (m + 18 * std::size_t(most)));
       for (int dz = half ? 0 : -rz; dz <= rz; ++dz) {
         const int z = cz + dz;
         if (z < 0 || z >= nz) continue;
@@ -843,21 +895,20 @@ void System::rebuild() {
             // particles, and each loop's end was a mispredicted branch). Only the particles
             // after i in its own cell, and every particle of a higher-numbered cell, have
             // higher indices; the order of the entries is that of cell after cell.
+            // A row wholly beyond reach (gx[1] = 0: its nearest cell is the one above or
+            // below i's) is not visited.
+            if (prune && g2yz > reach2) continue;
             const std::size_t row = (std::size_t(z) * ny + y) * nx;
-            std::int32_t k0 = 0, k1 = 0;  // the run being gathered
-            auto scan = [&] {
-              if (out.size() < m + std::size_t(k1 - k0)) out.resize(2 * (m + std::size_t(k1 - k0)));
-              for (std::int32_t k = k0; k < k1; ++k) {
-                if (flags[k] & 3) continue;  // a big or sub-stepped particle owns the pair
-                consider(out.data(), m, touching, i, std::size_t(k));
-              }
+            std::int32_t k0 = 0, k1 = 0;  // the run being gathered (none while k0 == k1)
+            auto scan = [&] {             // out has room: see its resize before the layers' loop
+              touching += scan_cells(k0, k1);
             };
             for (int oxv : ox) {
               const std::size_t c = row + std::size_t(wrap_cell(cx + oxv, nx));
               if (c < c0) continue;
               if (prune && g2yz + gx[oxv + 1] * gx[oxv + 1] > reach2) continue;
               const std::int32_t a = c == c0 ? std::int32_t(i) + 1 : cell_start[c];
-              if (a != k1 || k1 == k0) {  // not the continuation of the run: a new one
+              if (a != k1) {  // not the continuation of the run: a new one
                 scan();
                 k0 = a;
               }
@@ -878,10 +929,7 @@ void System::rebuild() {
               // Reordered (cell_items is the identity): only the particles after i in its own
               // cell, and every particle of a higher-numbered cell, have higher indices.
               if (c == c0) k0 = std::int32_t(i) + 1;
-              for (std::int32_t k = k0; k < k1; ++k) {
-                if (flags[k] & 3) continue;  // a big or sub-stepped particle owns the pair
-                consider(out.data(), m, touching, i, std::size_t(k));
-              }
+              touching += scan_cells(k0, k1);
               continue;
             }
             for (std::int32_t k = k0; k < k1; ++k) {
