@@ -15,8 +15,10 @@ inline double min_image(double d, double box) {
   return d;
 }
 
-// Wraps a coordinate into [0, box).
+// Wraps a coordinate into [0, box). Nearly every coordinate is inside already, and fmod of
+// one is that coordinate: the test first skips a library call per coordinate (the same bits).
 inline double wrap(double x, double box) {
+  if (x >= 0 && x < box) return x;
   x = std::fmod(x, box);
   if (x < 0) x += box;
   return x >= box ? 0.0 : x;

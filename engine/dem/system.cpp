@@ -541,11 +541,11 @@ void System::balance_ranges(bool work_known) {
   }
   spill_.resize(nt * nt), plane_buf_.resize(nt), lid_idx_.resize(nt);
   batch_.resize(nt), batch_idx_.resize(nt);
-  index_ranges();
+  index_ranges(work_known);
   layer_sum_.resize(nt), layer_dev_.resize(nt);
 }
 
-void System::index_ranges() {
+void System::index_ranges(bool entries_known) {
   const auto& nl = st_.list;
   const auto& p = st_.p;
   const std::size_t n = p.size();
@@ -562,18 +562,20 @@ void System::index_ranges() {
     }
   }
   runs_.assign(nt, {});
-  owner_.clear();
-  if (nl.start.size() != n + 1) return;  // no list yet
-  owner_.resize(nl.partner.size());
-  // Only a pair that touched at its last evaluation has a history to clear when it parts.
-  touched_.assign(nl.partner.size(), 0);
-  const bool hist = nl.hx.size() == nl.partner.size();
-  run_equal_parts(n, kWorkParts, [&](int, std::size_t b, std::size_t e) {
-    for (std::size_t i = b; i < e; ++i)
-      std::fill(owner_.begin() + nl.start[i], owner_.begin() + nl.start[i + 1], std::int32_t(i));
-    for (auto k = std::size_t(nl.start[b]); hist && k < std::size_t(nl.start[e]); ++k)
-      touched_[k] = nl.hx[k] != 0 || nl.hy[k] != 0 || nl.hz[k] != 0;
-  });
+  if (nl.start.size() != n + 1) {  // no list yet
+    owner_.clear();
+    return;
+  }
+  if (!entries_known) {
+    owner_.resize(nl.partner.size());
+    touched_.resize(nl.partner.size());
+    const bool hist = nl.hx.size() == nl.partner.size();
+    run_equal_parts(n, kWorkParts, [&](int, std::size_t b, std::size_t e) {
+      fill_owners(b, e, nl.start[e]);
+      for (auto k = std::size_t(nl.start[b]); k < std::size_t(nl.start[e]); ++k)
+        touched_[k] = hist && has_history(nl, k);
+    });
+  }
   for (std::size_t t = 0; t < nt; ++t) {
     auto& r = runs_[t];
     r.clear();
@@ -957,12 +959,17 @@ void System::rebuild() {
   for (std::size_t t = 0; t < parts.size(); ++t) base[t] = total, total += parts[t].size();
   nl.partner.resize(total);
   nl.start[n] = std::int32_t(total);
+  // The pair loop's per-entry arrays (index_ranges' work, done here on the threads while the
+  // list is in cache): each entry's row, and whether it has a history (below).
+  owner_.resize(total), touched_.resize(total);
   run_equal_parts(n, nparts, [&](int t, std::size_t b, std::size_t e) {
     for (std::size_t i = b; i < e; ++i) nl.start[i] += std::int32_t(base[t]);
     std::copy(parts[t].begin(), parts[t].end(), nl.partner.begin() + base[t]);
+    fill_owners(b, e, std::int32_t(base[t] + parts[t].size()));
   });
 
   nl.hx.clear(), nl.hy.clear(), nl.hz.clear();
+  if (!hist || old.start.empty()) std::fill(touched_.begin(), touched_.end(), 0);
   if (hist) {
     const std::size_t m = nl.partner.size();
     if (old.start.empty()) {
@@ -994,6 +1001,7 @@ void System::rebuild() {
                 found = true;
               }
             }
+            touched_[std::size_t(e)] = has_history(nl, std::size_t(e));
           }
         }
       });

@@ -176,12 +176,28 @@ class System {
   void rebuild();
   bool needs_rebuild();
   void assign_layers();
-  // work_known: work_ holds each particle's work (the search's count, right after a rebuild).
+  // work_known: right after a rebuild, work_ holds each particle's work (the search's count)
+  // and owner_ and touched_ fit the new list (the rebuild fills them on its threads).
   void balance_ranges(bool work_known = false);
   // The work of a particle for the balance: its own update, and per list entry (a contact
   // costs about six times a pair that does not touch).
   static constexpr double kWorkParticle = 2, kWorkEntry = 1, kWorkContact = 6;
-  void index_ranges();  // owner_, runs_, lid_idx_ and free_ for the current list and ranges
+  // runs_, lid_idx_ and free_ for the current list and ranges, and owner_ and touched_ unless
+  // entries_known.
+  void index_ranges(bool entries_known = false);
+  // owner_ of the list entries of particles [b, e), whose last row ends at entry `end` (the
+  // rebuild fills them while start[e] may not be final yet).
+  void fill_owners(std::size_t b, std::size_t e, std::int32_t end) {
+    const auto& start = st_.list.start;
+    for (std::size_t i = b; i < e; ++i) {
+      const std::int32_t hi = i + 1 < e ? start[i + 1] : end;
+      for (auto k = start[i]; k < hi; ++k) owner_[std::size_t(k)] = std::int32_t(i);
+    }
+  }
+  // Only a pair that touched at its last evaluation has a history (to clear when it parts).
+  static bool has_history(const NeighborList& nl, std::size_t k) {
+    return (nl.hx[k] != 0) | (nl.hy[k] != 0) | (nl.hz[k] != 0);
+  }
   void permute(const std::vector<std::int32_t>& perm);
   // Forces at the current positions; kick_h != 0 also gives each free particle (not
   // sub-stepped) the half kick v += kick_h F / m, w += kick_h T / I with its final force.
