@@ -691,18 +691,28 @@ void System::restore(const SystemState& s) {
 void System::rebuild() {
   auto& p = st_.p;
   const std::size_t n = p.size();
-  for (std::size_t i = 0; i < n; ++i) {
-    p.x[i] = wrap(p.x[i], length_m_);
-    p.y[i] = wrap(p.y[i], width_m_);
-  }
   ++st_.rebuilds;
+  // The per-particle passes before the counting sort run on the threads (on two threads the
+  // rebuild's serial parts were a few per cent of a run); min and max do not depend on the
+  // split.
+  std::array<double, kWorkParts> part_lo, part_hi;
+  run_equal_parts(n, kWorkParts, [&](int t, std::size_t b, std::size_t e) {
+    double lo = INFINITY, hi = -INFINITY;
+    for (std::size_t i = b; i < e; ++i) {
+      p.x[i] = wrap(p.x[i], length_m_);
+      p.y[i] = wrap(p.y[i], width_m_);
+      lo = std::min(lo, p.z[i]), hi = std::max(hi, p.z[i]);
+    }
+    part_lo[std::size_t(t)] = lo, part_hi[std::size_t(t)] = hi;
+  });
 
   const double r_cell = st_.r_cell_m;
   auto is_big = [&](std::size_t i) { return p.radius[i] > r_cell; };
   const double cs = 2 * r_cell + st_.skin_m;
   const int nx = std::max(1, int(length_m_ / cs)), ny = std::max(1, int(width_m_ / cs));
   double zmin = INFINITY, zmax = -INFINITY;
-  for (std::size_t i = 0; i < n; ++i) zmin = std::min(zmin, p.z[i]), zmax = std::max(zmax, p.z[i]);
+  for (std::size_t t = 0; t < part_lo.size(); ++t)
+    zmin = std::min(zmin, part_lo[t]), zmax = std::max(zmax, part_hi[t]);
   // A diverged state (NaN, or grains flung far away) must not size the grid: flag it for the
   // caller's guard and fall back to one layer of cells.
   const double extent = (zmax - zmin) / cs;
@@ -723,13 +733,15 @@ void System::rebuild() {
   };
   const std::size_t ncell = std::size_t(nx) * ny * nz;
   std::vector<std::int32_t> cell_start(ncell + 1, 0), cell_items(n), cell_idx(n);
+  run_equal_parts(n, kWorkParts, [&](int, std::size_t b, std::size_t e) {
+    for (std::size_t i = b; i < e; ++i) {
+      int cx, cy, cz;
+      cell_of(i, cx, cy, cz);
+      cell_idx[i] = std::int32_t((std::size_t(cz) * ny + cy) * nx + cx);
+    }
+  });
   std::int32_t most = 0;  // the most particles in one cell
-  for (std::size_t i = 0; i < n; ++i) {
-    int cx, cy, cz;
-    cell_of(i, cx, cy, cz);
-    cell_idx[i] = std::int32_t((std::size_t(cz) * ny + cy) * nx + cx);
-    most = std::max(most, ++cell_start[cell_idx[i] + 1]);
-  }
+  for (std::size_t i = 0; i < n; ++i) most = std::max(most, ++cell_start[cell_idx[i] + 1]);
   for (std::size_t c = 0; c < ncell; ++c) cell_start[c + 1] += cell_start[c];
   {
     std::vector<std::int32_t> fill(cell_start.begin(), cell_start.end() - 1);
