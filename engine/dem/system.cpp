@@ -451,34 +451,57 @@ bool System::needs_rebuild() {
 void System::assign_layers() {
   const auto& p = st_.p;
   const std::size_t n = p.size();
-  layer_.assign(n, 0);
+  layer_.resize(n);
   big_.clear();
+  // The per-particle passes run on the threads (part of the rebuild's serial time on two
+  // threads before); min, max and counts do not depend on the split.
+  std::array<double, kWorkParts> part_lo, part_hi;
+  run_equal_parts(n, kWorkParts, [&](int t, std::size_t b, std::size_t e) {
+    double lo = INFINITY, hi = -INFINITY;
+    for (std::size_t i = b; i < e; ++i)
+      lo = std::min(lo, st_.ref_z[i]), hi = std::max(hi, st_.ref_z[i]);
+    part_lo[std::size_t(t)] = lo, part_hi[std::size_t(t)] = hi;
+  });
   double zmin = INFINITY, zmax = -INFINITY;
-  for (std::size_t i = 0; i < n; ++i)
-    zmin = std::min(zmin, st_.ref_z[i]), zmax = std::max(zmax, st_.ref_z[i]);
+  for (std::size_t t = 0; t < part_lo.size(); ++t)
+    zmin = std::min(zmin, part_lo[t]), zmax = std::max(zmax, part_hi[t]);
   layer_dz_m_ = 2 * st_.r_cell_m + st_.skin_m;
   const double extent = (zmax - zmin) / layer_dz_m_;
   const int nl = std::isfinite(extent) && extent < 1e5 && layer_dz_m_ > 0 ? int(extent) + 1 : 1;
-  lid_lo_ = nl, lid_hi_ = -1;
-  for (std::size_t i = 0; i < n; ++i) {
-    const double f = (st_.ref_z[i] - zmin) / layer_dz_m_;
-    layer_[i] = f > 0 && f < nl ? std::int32_t(f) : (f >= nl ? nl - 1 : 0);
-    if (p.role[i] == Role::kTopWall) {
-      // The lid is rigid: its particles never move relative to each other, so they form a
-      // group of their own (U = the lid's drift, dev = 0 but for rounding), tested against
-      // the geometric layers its pairs reach. Mixed into a layer of grains, the lid's slip
-      // over the grains below it would count as scatter within the layer.
-      lid_lo_ = std::min(lid_lo_, int(layer_[i])), lid_hi_ = std::max(lid_hi_, int(layer_[i]));
-      layer_[i] = nl;
-      continue;
+  std::array<int, kWorkParts> part_lid_lo, part_lid_hi;
+  layer_part_n_.assign(std::size_t(kWorkParts) * std::size_t(nl + 1), 0);
+  run_equal_parts(n, kWorkParts, [&](int t, std::size_t b, std::size_t e) {
+    int lo = nl, hi = -1;
+    int* count = &layer_part_n_[std::size_t(t) * std::size_t(nl + 1)];
+    for (std::size_t i = b; i < e; ++i) {
+      const double f = (st_.ref_z[i] - zmin) / layer_dz_m_;
+      layer_[i] = f > 0 && f < nl ? std::int32_t(f) : (f >= nl ? nl - 1 : 0);
+      if (p.role[i] == Role::kTopWall) {
+        // The lid is rigid: its particles never move relative to each other, so they form a
+        // group of their own (U = the lid's drift, dev = 0 but for rounding), tested against
+        // the geometric layers its pairs reach. Mixed into a layer of grains, the lid's slip
+        // over the grains below it would count as scatter within the layer.
+        lo = std::min(lo, int(layer_[i])), hi = std::max(hi, int(layer_[i]));
+        layer_[i] = nl;
+      }
+      ++count[layer_[i]];
     }
-    if (p.radius[i] > st_.r_cell_m) {
+    part_lid_lo[std::size_t(t)] = lo, part_lid_hi[std::size_t(t)] = hi;
+  });
+  lid_lo_ = nl, lid_hi_ = -1;
+  for (std::size_t t = 0; t < part_lid_lo.size(); ++t)
+    lid_lo_ = std::min(lid_lo_, part_lid_lo[t]), lid_hi_ = std::max(lid_hi_, part_lid_hi[t]);
+  layer_n_.assign(nl + 1, 0);
+  for (std::size_t t = 0; t < std::size_t(kWorkParts); ++t) {
+    for (int a = 0; a <= nl; ++a)
+      layer_n_[std::size_t(a)] += layer_part_n_[t * std::size_t(nl + 1) + std::size_t(a)];
+  }
+  for (std::size_t i = 0; i < n; ++i) {
+    if (p.radius[i] > st_.r_cell_m && p.role[i] != Role::kTopWall) {
       const int reach = int(std::ceil((p.radius[i] + st_.r_cell_m + st_.skin_m) / layer_dz_m_));
       big_.emplace_back(std::int32_t(i), reach);
     }
   }
-  layer_n_.assign(nl + 1, 0);
-  for (std::size_t i = 0; i < n; ++i) ++layer_n_[layer_[i]];
   // Drifts from the state when they fit these layers (a restored run goes on with the same
   // predictions), zero otherwise (right after a rebuild; any prediction keeps the test exact).
   const auto groups = std::size_t(nl) + 1;  // the lid is the last group
@@ -783,13 +806,18 @@ void System::rebuild() {
   // low bits, and a wall flag (pairs of two wall particles are never listed).
   constexpr std::uint8_t kWallBit = 4;
   search_flags_.resize(n);
-  for (std::size_t i = 0; i < n; ++i) {
-    const int r = !fast_slot_.empty() && fast_slot_[i] >= 0 ? 2 : (is_big(i) ? 1 : 0);
-    search_flags_[i] = std::uint8_t(r | (is_wall(p.role[i]) ? kWallBit : 0));
-  }
+  st_.ref_x.resize(n), st_.ref_y.resize(n), st_.ref_z.resize(n);
+  run_equal_parts(n, kWorkParts, [&](int, std::size_t b, std::size_t e) {
+    for (std::size_t i = b; i < e; ++i) {
+      const int r = !fast_slot_.empty() && fast_slot_[i] >= 0 ? 2 : (is_big(i) ? 1 : 0);
+      search_flags_[i] = std::uint8_t(r | (is_wall(p.role[i]) ? kWallBit : 0));
+    }
+    std::copy(p.x.begin() + b, p.x.begin() + e, st_.ref_x.begin() + b);
+    std::copy(p.y.begin() + b, p.y.begin() + e, st_.ref_y.begin() + b);
+    std::copy(p.z.begin() + b, p.z.begin() + e, st_.ref_z.begin() + b);
+  });
   const std::uint8_t* flags = search_flags_.data();
   auto rank = [flags](std::size_t i) { return int(flags[i] & 3); };
-  st_.ref_x = p.x, st_.ref_y = p.y, st_.ref_z = p.z;
   st_.drift_u_m.clear(), st_.drift_du_m.clear();  // nothing has drifted since this rebuild
   assign_layers();
 
