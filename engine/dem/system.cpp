@@ -405,14 +405,23 @@ bool System::needs_rebuild() {
   const std::size_t n = st_.p.size();
   if (n == 0) return false;
   const std::size_t nl = layer_n_.size();
-  // Per-range partials combined in range order: the same bits for a given thread count.
-  auto& sum = layer_sum_[0];
-  auto& md = layer_dev_[0];
-  for (std::size_t t = 1; t < layer_sum_.size(); ++t) {
-    for (std::size_t a = 0; a < nl; ++a) {
-      sum[a] += layer_sum_[t][a];
-      md[a] = std::max(md[a], layer_dev_[t][a]);
+  // Per-range partials combined in range order: the same bits for a given thread count. Only
+  // the layers a range's particles are in (a few: they come layer by layer) and the lid's
+  // group, if it has lid particles, are read: the others hold +0, which would not change a
+  // sum (none of these sums is -0) nor a maximum. On two threads most of the ranges' arrays
+  // were written on the other core, and reading all of them took about 1.2 us a step.
+  auto& sum = layer_total_sum_;
+  auto& md = layer_total_dev_;
+  sum.assign(nl, 0.0), md.assign(nl, 0.0);
+  const std::size_t lid = nl - 1;
+  for (std::size_t t = 0; t < layer_sum_.size(); ++t) {
+    const auto& st = layer_sum_[t];
+    const auto& dt = layer_dev_[t];
+    for (std::int32_t a = layer_span_[t][0]; a <= layer_span_[t][1]; ++a) {  // none if empty
+      sum[std::size_t(a)] += st[std::size_t(a)];
+      md[std::size_t(a)] = std::max(md[std::size_t(a)], dt[std::size_t(a)]);
     }
+    if (!lid_idx_[t].empty()) sum[lid] += st[lid], md[lid] = std::max(md[lid], dt[lid]);
   }
   for (auto& v : md) v = std::sqrt(v);
   const double skin = st_.skin_m;
@@ -565,7 +574,7 @@ void System::balance_ranges(bool work_known) {
   spill_.resize(nt * nt), plane_buf_.resize(nt), lid_idx_.resize(nt);
   batch_.resize(nt), batch_idx_.resize(nt);
   index_ranges(work_known);
-  layer_sum_.resize(nt), layer_dev_.resize(nt);
+  layer_sum_.resize(nt), layer_dev_.resize(nt), layer_span_.resize(nt);
 }
 
 void System::index_ranges(bool entries_known) {
@@ -1242,6 +1251,7 @@ void System::drift_range(int t, std::size_t b, std::size_t e) {
   double v2max = 0;
   std::int32_t la = -1;  // the layer of the particles just passed, and its running values
   double lsum = 0, ldev = 0;
+  std::int32_t lo = lid_layer, hi = -1;  // the layers this range's particles are in
   // In blocks (kBlock) that stay in L1 between the vectorised kick and drift and the scalar
   // pass after.
   for (std::size_t c = b; c < e; c += kBlock) {
@@ -1265,6 +1275,7 @@ void System::drift_range(int t, std::size_t b, std::size_t e) {
       if (a != la) {
         if (la >= 0) sum[std::size_t(la)] = lsum, dev[std::size_t(la)] = ldev;
         la = a, lsum = sum[std::size_t(a)], ldev = dev[std::size_t(a)];
+        lo = std::min(lo, a), hi = std::max(hi, a);
       }
       lsum += ux[i - c];
       ldev = std::max(ldev, d2[i - c]);
@@ -1272,6 +1283,7 @@ void System::drift_range(int t, std::size_t b, std::size_t e) {
   }
   if (la >= 0) sum[std::size_t(la)] = lsum, dev[std::size_t(la)] = ldev;
   vmax_part_[std::size_t(t)] = v2max;
+  layer_span_[std::size_t(t)] = {lo, hi};
 }
 
 void System::drift_lid(int t) {

@@ -318,6 +318,8 @@ class System {
   // Per range, per layer: the sum of streamwise drifts and the largest squared deviation from
   // the predicted drift, measured while the particles are moved (one pass, no second read).
   std::vector<std::vector<double>> layer_sum_, layer_dev_;
+  std::vector<std::array<std::int32_t, 2>> layer_span_;    // per range: its first and last layer
+  std::vector<double> layer_total_sum_, layer_total_dev_;  // needs_rebuild's sums over ranges
   std::vector<double> layer_pred_;  // the drift each layer's deviations are measured against
 };
 
