@@ -296,6 +296,34 @@ TEST(Determinism, SameStateSameThreadsSameBits) {
   EXPECT_NE(two, run(1));  // else the last check could not tell a range from a thread
 }
 
+// More ranges than particles: two spheres on 2 and 3 threads are 8 and 12 ranges, most of them
+// empty (no particles, no layers for the rebuild test to combine, no entries). Each sphere's
+// force comes from its one contact, so there is no sum whose order could differ: every thread
+// count gives the bits of one thread, through a collision and the rebuilds around it.
+TEST(Determinism, MoreRangesThanParticlesGiveTheBitsOfOneThread) {
+  auto run = [](int threads) {
+    const double d = 1.5e-3, v = 0.5, dt = 1e-7;
+    Particles p;
+    p.add(0.02, 0.025, 0.025, d / 2, kRho, Role::kBulk, 0);
+    p.add(0.02 + 1.2 * d, 0.025, 0.025 + 0.3 * d, d / 2, kRho, Role::kBulk, 0);
+    p.vx[0] = v / 2, p.vx[1] = -v / 2;
+    System s(p, kBox, kBox, law(12, true, 0.5), dt, 0, false);
+    s.set_reorder(true);
+    s.set_skin(1e-4);
+    s.set_threads(threads);
+    s.initialise();
+    for (int k = 0; k < 20000; ++k) s.step();
+    EXPECT_GT(s.rebuilds(), 3) << threads << " threads";  // the rebuild test ran and fired
+    const auto& q = s.particles();
+    return std::vector<double>{q.x[0], q.x[1], q.z[0], q.z[1], q.vx[0], q.vx[1], q.wy[0], q.wy[1]};
+  };
+  const auto one = run(1);
+  // They collided and parted: the sphere behind in x, which came forward, now moves back.
+  EXPECT_LT(one[0] < one[1] ? one[4] : one[5], 0);
+  EXPECT_EQ(run(2), one);
+  EXPECT_EQ(run(3), one);
+}
+
 // System::steps fuses the closing kick of one step with the opening kick and drift of the
 // next (one pass and one hand-off between threads a step less); it must give the bits of
 // the same steps one call each. A sheared bed between a wall-particle floor and a moving,
