@@ -457,6 +457,18 @@ bool System::needs_rebuild() {
   return rebuild;
 }
 
+std::pair<double, double> System::column_range(const std::vector<double>& v) {
+  std::array<double, kWorkParts> lo, hi;
+  run_equal_parts(v.size(), kWorkParts, [&](int t, std::size_t b, std::size_t e) {
+    double l = INFINITY, h = -INFINITY;
+    for (std::size_t i = b; i < e; ++i) l = std::min(l, v[i]), h = std::max(h, v[i]);
+    lo[std::size_t(t)] = l, hi[std::size_t(t)] = h;
+  });
+  double l = INFINITY, h = -INFINITY;
+  for (std::size_t t = 0; t < lo.size(); ++t) l = std::min(l, lo[t]), h = std::max(h, hi[t]);
+  return {l, h};
+}
+
 void System::assign_layers() {
   const auto& p = st_.p;
   const std::size_t n = p.size();
@@ -464,16 +476,7 @@ void System::assign_layers() {
   big_.clear();
   // The per-particle passes run on the threads (part of the rebuild's serial time on two
   // threads before); min, max and counts do not depend on the split.
-  std::array<double, kWorkParts> part_lo, part_hi;
-  run_equal_parts(n, kWorkParts, [&](int t, std::size_t b, std::size_t e) {
-    double lo = INFINITY, hi = -INFINITY;
-    for (std::size_t i = b; i < e; ++i)
-      lo = std::min(lo, st_.ref_z[i]), hi = std::max(hi, st_.ref_z[i]);
-    part_lo[std::size_t(t)] = lo, part_hi[std::size_t(t)] = hi;
-  });
-  double zmin = INFINITY, zmax = -INFINITY;
-  for (std::size_t t = 0; t < part_lo.size(); ++t)
-    zmin = std::min(zmin, part_lo[t]), zmax = std::max(zmax, part_hi[t]);
+  const auto [zmin, zmax] = column_range(st_.ref_z);
   layer_dz_m_ = 2 * st_.r_cell_m + st_.skin_m;
   const double extent = (zmax - zmin) / layer_dz_m_;
   const int nl = std::isfinite(extent) && extent < 1e5 && layer_dz_m_ > 0 ? int(extent) + 1 : 1;
@@ -725,26 +728,19 @@ void System::rebuild() {
   const std::size_t n = p.size();
   ++st_.rebuilds;
   // The per-particle passes before the counting sort run on the threads (on two threads the
-  // rebuild's serial parts were a few per cent of a run); min and max do not depend on the
-  // split.
-  std::array<double, kWorkParts> part_lo, part_hi;
-  run_equal_parts(n, kWorkParts, [&](int t, std::size_t b, std::size_t e) {
-    double lo = INFINITY, hi = -INFINITY;
+  // rebuild's serial parts were a few per cent of a run).
+  run_equal_parts(n, kWorkParts, [&](int, std::size_t b, std::size_t e) {
     for (std::size_t i = b; i < e; ++i) {
       p.x[i] = wrap(p.x[i], length_m_);
       p.y[i] = wrap(p.y[i], width_m_);
-      lo = std::min(lo, p.z[i]), hi = std::max(hi, p.z[i]);
     }
-    part_lo[std::size_t(t)] = lo, part_hi[std::size_t(t)] = hi;
   });
 
   const double r_cell = st_.r_cell_m;
   auto is_big = [&](std::size_t i) { return p.radius[i] > r_cell; };
   const double cs = 2 * r_cell + st_.skin_m;
   const int nx = std::max(1, int(length_m_ / cs)), ny = std::max(1, int(width_m_ / cs));
-  double zmin = INFINITY, zmax = -INFINITY;
-  for (std::size_t t = 0; t < part_lo.size(); ++t)
-    zmin = std::min(zmin, part_lo[t]), zmax = std::max(zmax, part_hi[t]);
+  auto [zmin, zmax] = column_range(p.z);
   // A diverged state (NaN, or grains flung far away) must not size the grid: flag it for the
   // caller's guard and fall back to one layer of cells.
   const double extent = (zmax - zmin) / cs;

@@ -176,6 +176,9 @@ class System {
   void rebuild();
   bool needs_rebuild();
   void assign_layers();
+  // The smallest and largest value of v (a NaN is skipped: std::min and std::max keep their
+  // first argument against it), over parts on the threads: the same for any split.
+  std::pair<double, double> column_range(const std::vector<double>& v);
   // work_known: right after a rebuild, work_ holds each particle's work (the search's count)
   // and owner_ and touched_ fit the new list (the rebuild fills them on its threads).
   void balance_ranges(bool work_known = false);
