@@ -196,6 +196,21 @@ struct SearchSelf {
   double x, y, z, r;
   std::uint8_t wall;  // the particle's wall bit (kWallBit in rebuild()), or 0
 };
+// One candidate j against the particle: listed when within the cut-off (and not two wall
+// particles), and whether it touches (the balance's count). Both search paths use it.
+struct Candidate {
+  bool listed, touching;
+};
+inline Candidate test_candidate(const SearchSelf& self, double xj, double yj, double zj, double rj,
+                                std::uint8_t flags_j, double skin, double L, double W) {
+  const double dx = min_image(self.x - xj, L);
+  const double dy = min_image(self.y - yj, W);
+  const double dz = self.z - zj;
+  const double rs = self.r + rj, cut = rs + skin;
+  const double d2 = dx * dx + dy * dy + dz * dz;
+  const bool not_walls = (flags_j & self.wall) == 0;
+  return {bool(not_walls & (d2 < cut * cut)), bool(not_walls & (d2 < rs * rs))};
+}
 template <bool kCount>
 inline int scan_run(std::int32_t k0, std::int32_t k1, const SearchSelf& self, double skin, double L,
                     double W, const double* __restrict x, const double* __restrict y,
@@ -206,15 +221,11 @@ inline int scan_run(std::int32_t k0, std::int32_t k1, const SearchSelf& self, do
   int touching = 0;
   for (std::int32_t k = k0; k < k1; ++k) {
     const std::uint8_t f = flags[k];
-    const double dx = min_image(self.x - x[k], L);
-    const double dy = min_image(self.y - y[k], W);
-    const double dz = self.z - z[k];
-    const double rs = self.r + r[k], cut = rs + skin;
-    const double d2 = dx * dx + dy * dy + dz * dz;
-    const bool ok = ((f & 3) == 0) & ((f & self.wall) == 0) & (d2 < cut * cut);
+    const Candidate c = test_candidate(self, x[k], y[k], z[k], r[k], f, skin, L, W);
+    const bool ok = ((f & 3) == 0) & c.listed;
     out[m] = k;
     m += std::size_t(ok);
-    if constexpr (kCount) touching += int(ok & (d2 < rs * rs));
+    if constexpr (kCount) touching += int(ok & c.touching);
   }
   m_io = m;
   return touching;
@@ -855,17 +866,13 @@ void System::rebuild() {
   // random and was the search's largest cost. out is kept long enough by the caller.
   // Also counts the listed pairs that touch, for the ranges' balance (balance_ranges' work,
   // from the same distance: these positions are the rebuild's).
-  auto consider = [&](std::int32_t* out, std::size_t& m, int& touching, std::size_t i,
+  auto consider = [&](std::int32_t* out, std::size_t& m, int& touching, const SearchSelf& self,
                       std::size_t j) {
-    const double dx = min_image(p.x[i] - p.x[j], length_m_);
-    const double dy = min_image(p.y[i] - p.y[j], width_m_);
-    const double dz = p.z[i] - p.z[j];
-    const double rs = p.radius[i] + p.radius[j], cut = rs + st_.skin_m;
-    const bool walls = (flags[i] & flags[j] & kWallBit) != 0;
-    const double d2 = dx * dx + dy * dy + dz * dz;
+    const Candidate c = test_candidate(self, p.x[j], p.y[j], p.z[j], p.radius[j], flags[j],
+                                       st_.skin_m, length_m_, width_m_);
     out[m] = std::int32_t(j);
-    m += std::size_t(!walls & (d2 < cut * cut));
-    touching += int(!walls & (d2 < rs * rs));
+    m += std::size_t(c.listed);
+    touching += int(c.touching);
   };
   // Just reordered, particle indices ascend with the cell index: an ordinary particle, which
   // owns only its pairs with higher indices, then skips every cell numbered below its own (half
@@ -989,7 +996,7 @@ void System::rebuild() {
               } else {
                 if (j < i || rank(j) > 0) continue;
               }
-              consider(out.data(), m, touching, i, j);
+              consider(out.data(), m, touching, own, j);
             }
           }
         }
