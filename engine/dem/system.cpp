@@ -140,24 +140,34 @@ SEGSCALE_SIMD_CLONES void batch_contacts(double* __restrict a, std::size_t n, co
 // touching one. Fewer than one entry in ten touches in a sheared cell, yet the branch this
 // replaces cost more than the stores; and as a function of its own, with its arrays as
 // __restrict arguments, GCC keeps every pointer and n in registers.
+// Four doubles in one register (two SSE2 registers in the baseline build): one particle's
+// x, y, z and radius, loaded at once from the packed copy (pack_positions).
+typedef double V4 __attribute__((vector_size(32)));
+
 template <bool kTangential>
-std::int32_t find_touching(std::int32_t k, std::int32_t ke, const std::int32_t* __restrict owner,
-                           const std::int32_t* __restrict partner, const double* __restrict x,
-                           const double* __restrict y, const double* __restrict z,
-                           const double* __restrict rad, double L, double W, double* __restrict hx,
-                           double* __restrict hy, double* __restrict hz,
-                           std::uint8_t* __restrict touched, double* __restrict a,
-                           std::int32_t* __restrict idx, std::size_t& n_io) {
+SEGSCALE_SIMD_CLONES std::int32_t find_touching(
+    std::int32_t k, std::int32_t ke, const std::int32_t* __restrict owner,
+    const std::int32_t* __restrict partner, const double* __restrict xyzr, double L, double W,
+    double* __restrict hx, double* __restrict hy, double* __restrict hz,
+    std::uint8_t* __restrict touched, double* __restrict a, std::int32_t* __restrict idx,
+    std::size_t& n_io) {
   using F = ContactBatch;
   constexpr std::size_t S = F::kSize;
+  constexpr double inf = std::numeric_limits<double>::infinity();
+  // min_image on the x and y lanes (the same comparisons and the same one subtraction or
+  // addition as the scalar function, so the same bits); z and the radius never wrap.
+  const V4 half = {0.5 * L, 0.5 * W, inf, inf}, box = {L, W, 0, 0};
   std::size_t n = n_io;
   for (; k < ke && n < S; ++k) {
     const auto i = std::size_t(owner[k]), j = std::size_t(partner[k]);
-    const double dx = min_image(x[i] - x[j], L);
-    const double dy = min_image(y[i] - y[j], W);
-    const double dz = z[i] - z[j];
-    const double rsum = rad[i] + rad[j];
-    const double r2 = dx * dx + dy * dy + dz * dz;
+    V4 pi, pj;
+    __builtin_memcpy(&pi, xyzr + 4 * i, sizeof pi);
+    __builtin_memcpy(&pj, xyzr + 4 * j, sizeof pj);
+    V4 d = pi - pj;
+    const double rsum = (pi + pj)[3];
+    d = d > half ? d - box : (d < -half ? d + box : d);
+    const V4 d2 = d * d;
+    const double r2 = d2[0] + d2[1] + d2[2];
     const bool touch = r2 < rsum * rsum;
     // A branch, taken rarely: about one entry in forty touches, or stopped touching (its
     // history, which only a touching pair has, is then cleared; touched[k] says which had).
@@ -175,7 +185,7 @@ std::int32_t find_touching(std::int32_t k, std::int32_t ke, const std::int32_t* 
       if (__builtin_expect(!touch, 1)) continue;
     }
     idx[n] = k, idx[S + n] = std::int32_t(i), idx[2 * S + n] = std::int32_t(j);
-    a[F::kDx * S + n] = dx, a[F::kDy * S + n] = dy, a[F::kDz * S + n] = dz;
+    a[F::kDx * S + n] = d[0], a[F::kDy * S + n] = d[1], a[F::kDz * S + n] = d[2];
     a[F::kR2 * S + n] = r2;
     ++n;
   }
@@ -729,6 +739,7 @@ void System::permute(const std::vector<std::int32_t>& perm) {
 
 void System::restore(const SystemState& s) {
   st_ = s;
+  packed_ = false;
   if (st_.ref_z.size() == st_.p.size()) assign_layers();
   find_fast();
   balance_ranges();
@@ -738,6 +749,7 @@ void System::rebuild() {
   auto& p = st_.p;
   const std::size_t n = p.size();
   ++st_.rebuilds;
+  packed_ = false;  // wrapped and reordered below
   // The per-particle passes before the counting sort run on the threads (on two threads the
   // rebuild's serial parts were a few per cent of a run).
   run_equal_parts(n, kWorkParts, [&](int, std::size_t b, std::size_t e) {
@@ -1079,6 +1091,13 @@ void System::compute_forces(PlaneForces* planes, double kick_h, bool drift_next)
     std::fill(planes->fz_n.begin(), planes->fz_n.end(), 0.0);
   }
 
+  // The packed positions follow every drift (drift_range, drift_lid); anything else that
+  // moves particles (a rebuild's wrap and reordering, a restore) clears packed_. The
+  // sub-stepped particles, moved by their own sub-steps, are never in the pair loop's entries,
+  // but are repacked all the same (a few) so that the copy never goes stale.
+  if (!packed_) pack_positions();
+  for (const auto i : fast_) pack(std::size_t(i));
+  const double* xyzr = xyzr_;
   // Half list: the pair (i, j) adds to j as well. Each range adds straight into the particles
   // it owns, which it zeroes first (no other range writes them directly), and spills the
   // rest: with particles ordered by cell and a pair owned by its lower index, those are the
@@ -1153,9 +1172,8 @@ void System::compute_forces(PlaneForces* planes, double kick_h, bool drift_next)
     double *hx = nl.hx.data(), *hy = nl.hy.data(), *hz = nl.hz.data();
     for (std::size_t r = 0; r + 1 < runs.size(); r += 2) {
       for (auto k = runs[r]; k < runs[r + 1];) {
-        k = find_touching<kTangential>(k, runs[r + 1], owner_.data(), nl.partner.data(), p.x.data(),
-                                       p.y.data(), p.z.data(), p.radius.data(), L, W, hx, hy, hz,
-                                       touched_.data(), a.base, a.k, n);
+        k = find_touching<kTangential>(k, runs[r + 1], owner_.data(), nl.partner.data(), xyzr, L, W,
+                                       hx, hy, hz, touched_.data(), a.base, a.k, n);
         if (n == F::kSize) flush(n), n = 0;
       }
     }
@@ -1216,6 +1234,21 @@ void System::compute_forces(PlaneForces* planes, double kick_h, bool drift_next)
   for (double f : lid_part_) lid.fz_n += f;  // in range order
 }
 
+void System::pack_positions() {
+  const auto& p = st_.p;
+  const std::size_t n = p.size();
+  if (xyzr_buf_.size() != 4 * n + 4) {
+    xyzr_buf_.assign(4 * n + 4, 0.0);
+    // 32-byte aligned: a particle's four values never straddle two cache lines.
+    xyzr_ = reinterpret_cast<double*>((reinterpret_cast<std::uintptr_t>(xyzr_buf_.data()) + 31) &
+                                      ~std::uintptr_t(31));
+  }
+  run_equal_parts(n, kWorkParts, [&](int, std::size_t b, std::size_t e) {
+    for (std::size_t i = b; i < e; ++i) pack(i);
+  });
+  packed_ = true;
+}
+
 void System::steps(long long n, PlaneForces* planes) {
   // A sub-stepped particle's sub-steps run between the drift and the force pass, and need
   // the others' largest speed after the drift: those steps keep their passes apart.
@@ -1262,6 +1295,9 @@ void System::drift_range(int t, std::size_t b, std::size_t e) {
     kick_drift(ce - c, h, dt, &free_[c], &p.inv_mass[c], &p.inv_inertia[c], &p.fx[c], &p.fy[c],
                &p.fz[c], &p.tx[c], &p.ty[c], &p.tz[c], &p.vx[c], &p.vy[c], &p.vz[c], &p.wx[c],
                &p.wy[c], &p.wz[c], &p.x[c], &p.y[c], &p.z[c]);
+    if (packed_) {
+      for (std::size_t i = c; i < ce; ++i) pack(i);  // while the block is in L1
+    }
     std::array<double, kBlock> ux, d2;
     displacements(ce - c, L, W, &p.x[c], &p.y[c], &p.z[c], &st_.ref_x[c], &st_.ref_y[c],
                   &st_.ref_z[c], &layer_[c], layer_pred_.data(), ux.data(), d2.data());
@@ -1305,6 +1341,7 @@ void System::drift_lid(int t) {
     if (lid.enabled) {
       p.vx[i] = lid.vx_mps, p.vy[i] = 0, p.vz[i] = lid.vz_mps;
       p.x[i] += dt * lid.vx_mps, p.z[i] += dt * lid.vz_mps;
+      if (packed_) pack(i);
     }
     if (partners && fast_slot_[i] < 0)
       v2max = std::max(v2max, p.vx[i] * p.vx[i] + p.vy[i] * p.vy[i] + p.vz[i] * p.vz[i]);

@@ -142,8 +142,9 @@ class System {
   // see advance()).
   void steps(long long n, PlaneForces* planes = nullptr);
 
+  // Read only: the step keeps copies of the positions (the pair loop's packed ones) that a
+  // change from outside would leave stale; restore() is the way to set a state.
   const Particles& particles() const { return st_.p; }
-  Particles& particles() { return st_.p; }
   const NeighborList& neighbors() const { return st_.list; }
   long long steps() const { return st_.step; }
   long long rebuilds() const { return st_.rebuilds; }
@@ -207,6 +208,16 @@ class System {
   // drift_next: each range then also runs drift_range for the next step on its particles.
   template <bool kTangential>
   void compute_forces(PlaneForces* planes, double kick_h, bool drift_next = false);
+  // xyzr_: each particle's x, y, z and radius side by side, so that the pair loop's distance
+  // test loads a particle in one instruction from one line (it read four arrays: 6 % faster on
+  // one thread, paper L2). pack_positions() fills it all and sets packed_; pack(i) keeps
+  // particle i current once moved.
+  void pack_positions();
+  void pack(std::size_t i) {
+    const auto& p = st_.p;
+    double* q = xyzr_ + 4 * i;
+    q[0] = p.x[i], q[1] = p.y[i], q[2] = p.z[i], q[3] = p.radius[i];
+  }
   void find_fast();
   void save_fast();
   void restore_fast();
@@ -292,6 +303,9 @@ class System {
   // 0 for a wall (the lid's move with the lid) or a sub-stepped particle: a mask for selects,
   // so that those loops have no branch and vectorise.
   std::vector<double> free_;
+  std::vector<double> xyzr_buf_;  // pack_positions' array, plus room to align it
+  double* xyzr_ = nullptr;        // into xyzr_buf_, 32-byte aligned
+  bool packed_ = false;           // whether xyzr_ holds every particle's current position
   // Sub-stepped particles (multiple time stepping), in index order; derived from the roles.
   int substeps_ = 1;
   std::vector<std::int32_t> fast_;

@@ -296,6 +296,45 @@ TEST(Determinism, SameStateSameThreadsSameBits) {
   EXPECT_NE(two, run(1));  // else the last check could not tell a range from a thread
 }
 
+// restore() into a system that has moved on since the snapshot: what the step derives from the
+// state and keeps between steps (the pair loop's packed positions, the ranges, the rebuild
+// test's layers) must follow the restored state, not the one the system had. The continued
+// run, a fresh system restored from the snapshot and the moved-on one restored from it all
+// give the same bits, on one thread and on two.
+TEST(Restore, IntoASystemThatHasMovedOnGivesTheSameBits) {
+  std::mt19937_64 rng(4);
+  std::uniform_real_distribution<double> u(0, 1);
+  Particles p;
+  for (int i = 0; i < 300; ++i)
+    p.add(u(rng) * 0.012, u(rng) * 0.012, 0.001 + u(rng) * 0.01, 6e-4, kRho, Role::kBulk, 0);
+  for (const int threads : {1, 2}) {
+    auto make = [&] {
+      auto s = std::make_unique<System>(p, 0.012, 0.012, law(12, true, 0.5), 1e-7, 9.81, true);
+      s->set_threads(threads);
+      s->set_reorder(true);
+      s->initialise();
+      return s;
+    };
+    auto a = make();
+    a->steps(500);
+    const SystemState snap = a->snapshot();
+    a->steps(1500);  // on past the snapshot, through rebuilds (so reorderings) of its own
+    const long long moved_rebuilds = a->rebuilds();
+    auto b = make();
+    b->restore(snap);
+    b->steps(1500);
+    a->restore(snap);
+    a->steps(1500);
+    auto c = make();
+    c->steps(500);
+    c->steps(1500);  // the run that never stopped
+    EXPECT_GT(moved_rebuilds, snap.rebuilds) << "threads " << threads;
+    EXPECT_EQ(a->particles().z, c->particles().z) << "threads " << threads;
+    EXPECT_EQ(b->particles().z, c->particles().z) << "threads " << threads;
+    EXPECT_EQ(a->particles().vx, c->particles().vx) << "threads " << threads;
+  }
+}
+
 // More ranges than particles: two spheres on 2 and 3 threads are 8 and 12 ranges, most of them
 // empty (no particles, no layers for the rebuild test to combine, no entries). Each sphere's
 // force comes from its one contact, so there is no sum whose order could differ: every thread
