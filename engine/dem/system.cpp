@@ -133,17 +133,20 @@ SEGSCALE_SIMD_CLONES void batch_contacts(double* __restrict a, std::size_t n, co
   }
 }
 
+// Four doubles in one register (two SSE2 registers in the baseline build), and its lanes'
+// comparison results.
+typedef double V4 __attribute__((vector_size(32)));
+typedef std::int64_t V4m __attribute__((vector_size(32)));
+
 // The distance test over list entries [k, ke) (owner[k] and partner[k] the pair), appending
 // each touching pair's index, separation and squared distance to the batch from slot n until it
 // is full. A separated pair's tangential history is zeroed. Returns the entry it stopped at.
-// Branch-free on the outcome: every entry is written to slot n and n moves on only for a
-// touching one. Fewer than one entry in ten touches in a sheared cell, yet the branch this
-// replaces cost more than the stores; and as a function of its own, with its arrays as
-// __restrict arguments, GCC keeps every pointer and n in registers.
-// Four doubles in one register (two SSE2 registers in the baseline build): one particle's
-// x, y, z and radius, loaded at once from the packed copy (pack_positions).
-typedef double V4 __attribute__((vector_size(32)));
-
+// Four entries at a time, one per lane: each particle's x, y, z and radius come in one load
+// from the packed copy (System::pack_positions), and four loads are transposed into the
+// lanes' x, y, z and r. The arithmetic is the scalar test's, operation for operation
+// (min_image by the same comparisons and one subtraction or addition), so the same bits.
+// Fewer than one entry in ten touches in a sheared cell: a group with none that touches and
+// none that touched (and so may have a history to clear) costs no branch per entry.
 template <bool kTangential>
 SEGSCALE_SIMD_CLONES std::int32_t find_touching(
     std::int32_t k, std::int32_t ke, const std::int32_t* __restrict owner,
@@ -153,41 +156,70 @@ SEGSCALE_SIMD_CLONES std::int32_t find_touching(
     std::size_t& n_io) {
   using F = ContactBatch;
   constexpr std::size_t S = F::kSize;
-  constexpr double inf = std::numeric_limits<double>::infinity();
-  // min_image on the x and y lanes (the same comparisons and the same one subtraction or
-  // addition as the scalar function, so the same bits); z and the radius never wrap.
-  const V4 half = {0.5 * L, 0.5 * W, inf, inf}, box = {L, W, 0, 0};
   std::size_t n = n_io;
-  for (; k < ke && n < S; ++k) {
-    const auto i = std::size_t(owner[k]), j = std::size_t(partner[k]);
-    V4 pi, pj;
-    __builtin_memcpy(&pi, xyzr + 4 * i, sizeof pi);
-    __builtin_memcpy(&pj, xyzr + 4 * j, sizeof pj);
-    V4 d = pi - pj;
-    const double rsum = (pi + pj)[3];
-    d = d > half ? d - box : (d < -half ? d + box : d);
-    const V4 d2 = d * d;
-    const double r2 = d2[0] + d2[1] + d2[2];
-    const bool touch = r2 < rsum * rsum;
-    // A branch, taken rarely: about one entry in forty touches, or stopped touching (its
-    // history, which only a touching pair has, is then cleared; touched[k] says which had).
+  // One entry whose test is done: clears a history that ended (touched[k] says which pairs
+  // may have one), appends a touching pair.
+  auto settle = [&](std::int32_t e, double dx, double dy, double dz, double r2, bool touch) {
     if constexpr (kTangential) {
-      if (__builtin_expect(touch | (touched[k] != 0), 0)) {
-        touched[k] = touch;
-        if (!touch) {
-          hx[k] = hy[k] = hz[k] = 0;
-          continue;
-        }
-      } else {
-        continue;
+      if (!(touch | (touched[e] != 0))) return;
+      touched[e] = touch;
+      if (!touch) {
+        hx[e] = hy[e] = hz[e] = 0;
+        return;
       }
     } else {
-      if (__builtin_expect(!touch, 1)) continue;
+      if (!touch) return;
     }
-    idx[n] = k, idx[S + n] = std::int32_t(i), idx[2 * S + n] = std::int32_t(j);
-    a[F::kDx * S + n] = d[0], a[F::kDy * S + n] = d[1], a[F::kDz * S + n] = d[2];
+    idx[n] = e, idx[S + n] = owner[e], idx[2 * S + n] = partner[e];
+    a[F::kDx * S + n] = dx, a[F::kDy * S + n] = dy, a[F::kDz * S + n] = dz;
     a[F::kR2 * S + n] = r2;
     ++n;
+  };
+  // (Lambdas take and give vectors by reference: by value they would change the baseline
+  // build's calling convention, which GCC warns of.)
+  auto load4 = [xyzr](std::int32_t q, V4& v) {
+    __builtin_memcpy(&v, xyzr + 4 * std::size_t(q), sizeof v);
+  };
+  // Rows (x, y, z, r) of particles q[0..3] into the lanes of x, y, z and r.
+  auto transpose = [&](const std::int32_t* q, V4& x, V4& y, V4& z, V4& r) {
+    V4 p0, p1, p2, p3;
+    load4(q[0], p0), load4(q[1], p1), load4(q[2], p2), load4(q[3], p3);
+    const V4 t0 = __builtin_shuffle(p0, p1, V4m{0, 4, 2, 6});  // x0 x1 z0 z1
+    const V4 t1 = __builtin_shuffle(p0, p1, V4m{1, 5, 3, 7});  // y0 y1 r0 r1
+    const V4 t2 = __builtin_shuffle(p2, p3, V4m{0, 4, 2, 6});
+    const V4 t3 = __builtin_shuffle(p2, p3, V4m{1, 5, 3, 7});
+    x = __builtin_shuffle(t0, t2, V4m{0, 1, 4, 5}), z = __builtin_shuffle(t0, t2, V4m{2, 3, 6, 7});
+    y = __builtin_shuffle(t1, t3, V4m{0, 1, 4, 5}), r = __builtin_shuffle(t1, t3, V4m{2, 3, 6, 7});
+  };
+  auto wrap = [](V4& d, double box) {
+    const V4 h = V4{} + 0.5 * box;
+    d = d > h ? d - box : (d < -h ? d + box : d);
+  };
+  for (; k + 4 <= ke && n + 4 <= S; k += 4) {
+    V4 xi, yi, zi, ri, xj, yj, zj, rj;
+    transpose(owner + k, xi, yi, zi, ri);
+    transpose(partner + k, xj, yj, zj, rj);
+    V4 dx = xi - xj, dy = yi - yj;
+    wrap(dx, L), wrap(dy, W);
+    const V4 dz = zi - zj;
+    const V4 rs = ri + rj;
+    const V4 r2 = dx * dx + dy * dy + dz * dz;
+    const V4m touch = r2 < rs * rs;
+    std::uint32_t had = 0;
+    if constexpr (kTangential) __builtin_memcpy(&had, touched + k, sizeof had);
+    if (__builtin_expect(((touch[0] | touch[1] | touch[2] | touch[3]) == 0) & (had == 0), 1))
+      continue;
+    for (int q = 0; q < 4; ++q) settle(k + q, dx[q], dy[q], dz[q], r2[q], touch[q] != 0);
+  }
+  // The last entries, and those while the batch has room for fewer than four, one at a time.
+  for (; k < ke && n < S; ++k) {
+    V4 pi, pj;
+    load4(owner[k], pi), load4(partner[k], pj);
+    const V4 d = pi - pj;
+    const double dx = min_image(d[0], L), dy = min_image(d[1], W), dz = d[2];
+    const double rs = pi[3] + pj[3];
+    const double r2 = dx * dx + dy * dy + dz * dz;
+    settle(k, dx, dy, dz, r2, r2 < rs * rs);
   }
   n_io = n;
   return k;
