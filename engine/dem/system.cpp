@@ -5,6 +5,7 @@
 #include <cmath>
 #include <limits>
 #include <numbers>
+#include <utility>
 
 #include "engine/dem/contact/normal.h"
 #include "engine/dem/geometry.h"
@@ -141,14 +142,15 @@ typedef std::int64_t V4m __attribute__((vector_size(32)));
 // The distance test over list entries [k, ke) (owner[k] and partner[k] the pair), appending
 // each touching pair's index, separation and squared distance to the batch from slot n until it
 // is full. A separated pair's tangential history is zeroed. Returns the entry it stopped at.
-// Four entries at a time, one per lane: each particle's x, y, z and radius come in one load
-// from the packed copy (System::pack_positions), and four loads are transposed into the
-// lanes' x, y, z and r. The arithmetic is the scalar test's, operation for operation
-// (min_image by the same comparisons and one subtraction or addition), so the same bits.
-// Fewer than one entry in ten touches in a sheared cell: a group with none that touches and
-// none that touched (and so may have a history to clear) costs no branch per entry.
-template <bool kTangential>
-SEGSCALE_SIMD_CLONES std::int32_t find_touching(
+// Each particle's x, y, z and radius come from one line of the packed copy
+// (System::pack_positions). kWide (AVX2 only: in SSE2 registers the same code ran 2.3x slower
+// than scalar): four entries at a time, one per lane, four particles' loads transposed into the
+// lanes' x, y, z and r. The arithmetic is the scalar test's, operation for operation (min_image
+// by the same comparisons and one subtraction or addition), so the same bits either way. Fewer
+// than one entry in ten touches in a sheared cell: a group with none that touches and none that
+// touched (and so may have a history to clear) costs no branch per entry.
+template <bool kTangential, bool kWide>
+[[gnu::always_inline]] inline std::int32_t find_touching_in(
     std::int32_t k, std::int32_t ke, const std::int32_t* __restrict owner,
     const std::int32_t* __restrict partner, const double* __restrict xyzr, double L, double W,
     double* __restrict hx, double* __restrict hy, double* __restrict hz,
@@ -195,7 +197,7 @@ SEGSCALE_SIMD_CLONES std::int32_t find_touching(
     const V4 h = V4{} + 0.5 * box;
     d = d > h ? d - box : (d < -h ? d + box : d);
   };
-  for (; k + 4 <= ke && n + 4 <= S; k += 4) {
+  for (; kWide && k + 4 <= ke && n + 4 <= S; k += 4) {
     V4 xi, yi, zi, ri, xj, yj, zj, rj;
     transpose(owner + k, xi, yi, zi, ri);
     transpose(partner + k, xj, yj, zj, rj);
@@ -211,19 +213,40 @@ SEGSCALE_SIMD_CLONES std::int32_t find_touching(
       continue;
     for (int q = 0; q < 4; ++q) settle(k + q, dx[q], dy[q], dz[q], r2[q], touch[q] != 0);
   }
-  // The last entries, and those while the batch has room for fewer than four, one at a time.
+  // One at a time: every entry (not kWide), or the last ones and those while the batch has room
+  // for fewer than four.
   for (; k < ke && n < S; ++k) {
-    V4 pi, pj;
-    load4(owner[k], pi), load4(partner[k], pj);
-    const V4 d = pi - pj;
-    const double dx = min_image(d[0], L), dy = min_image(d[1], W), dz = d[2];
-    const double rs = pi[3] + pj[3];
+    const double* pi = xyzr + 4 * std::size_t(owner[k]);
+    const double* pj = xyzr + 4 * std::size_t(partner[k]);
+    const double dx = min_image(pi[0] - pj[0], L), dy = min_image(pi[1] - pj[1], W);
+    const double dz = pi[2] - pj[2], rs = pi[3] + pj[3];
     const double r2 = dx * dx + dy * dy + dz * dz;
     settle(k, dx, dy, dz, r2, r2 < rs * rs);
   }
   n_io = n;
   return k;
 }
+
+// The four-wide test where the CPU has AVX2 (chosen once, at the first call), else one entry
+// at a time. Not under ThreadSanitizer (see SEGSCALE_SIMD_CLONES) nor on other compilers and
+// CPUs: the scalar loop there.
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__) && !defined(__SANITIZE_THREAD__)
+template <bool kTangential, class... A>
+[[gnu::target("avx2")]] std::int32_t find_touching_avx2(A&&... args) {
+  return find_touching_in<kTangential, true>(std::forward<A>(args)...);
+}
+template <bool kTangential, class... A>
+std::int32_t find_touching(A&&... args) {
+  static const bool avx2 = __builtin_cpu_supports("avx2");
+  if (avx2) return find_touching_avx2<kTangential>(std::forward<A>(args)...);
+  return find_touching_in<kTangential, false>(std::forward<A>(args)...);
+}
+#else
+template <bool kTangential, class... A>
+std::int32_t find_touching(A&&... args) {
+  return find_touching_in<kTangential, false>(std::forward<A>(args)...);
+}
+#endif
 
 // The neighbour search's inner loop for an ordinary particle of a reordered cell: candidates
 // k0 .. k1 - 1 (a run of consecutive particles), each appended to out at m when within the
