@@ -227,6 +227,8 @@ template <bool kTangential, bool kWide>
   return k;
 }
 
+std::atomic<bool> wide_distance_test{true};  // set_wide_distance_test()
+
 // The four-wide test where the CPU has AVX2 (chosen once, at the first call), else one entry
 // at a time. Not under ThreadSanitizer (see SEGSCALE_SIMD_CLONES) nor on other compilers and
 // CPUs: the scalar loop there.
@@ -238,7 +240,8 @@ template <bool kTangential, class... A>
 template <bool kTangential, class... A>
 std::int32_t find_touching(A&&... args) {
   static const bool avx2 = __builtin_cpu_supports("avx2");
-  if (avx2) return find_touching_avx2<kTangential>(std::forward<A>(args)...);
+  if (avx2 && wide_distance_test.load(std::memory_order_relaxed))
+    return find_touching_avx2<kTangential>(std::forward<A>(args)...);
   return find_touching_in<kTangential, false>(std::forward<A>(args)...);
 }
 #else
@@ -406,6 +409,15 @@ inline void add_to_planes(const PlaneForces& planes, double* pfx, double* pfz, d
 }
 
 }  // namespace
+
+bool set_wide_distance_test(bool on) {
+  wide_distance_test.store(on, std::memory_order_relaxed);
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__) && !defined(__SANITIZE_THREAD__)
+  return on && __builtin_cpu_supports("avx2");
+#else
+  return false;
+#endif
+}
 
 void Particles::add(double px, double py, double pz, double r, double density, Role ro,
                     std::uint8_t sp) {

@@ -102,6 +102,11 @@ struct PlaneForces {
   std::vector<double> fx_n, fz_n;
 };
 
+// Whether the pair loop may test four list entries at a time (AVX2 CPUs; on by default).
+// Both ways give the same bits: this is for the test that checks it, and for timing one
+// against the other. Returns whether the four-wide test is now in use. Not during a step.
+bool set_wide_distance_test(bool on);
+
 class System {
  public:
   System(Particles p, double length_m, double width_m, ContactLaw law, double dt_s,

@@ -7,7 +7,7 @@
 //
 //   dem_bench [--preset L2] [--scale paper] [--threads 1,2] [--steps 2000] [--warmup 1000]
 //             [--reference-dir DIR] [--tile NX,NY] [--skin M] [--substeps N|auto]
-//             [--prepared FILE]
+//             [--prepared FILE] [--wide on|off]
 // --tile replicates the prepared cell NX x NY times along the periodic x and y (a cell NX*NY
 // times the volume, prepared in the time of one): the cost-per-particle-step curve. The
 // replicas start with an empty contact history, which a throughput figure does not notice.
@@ -17,6 +17,8 @@
 // Each run also reports the process's peak resident memory per particle, and a hash of the
 // final positions and velocities: an optimisation that claims to keep the arithmetic must
 // leave it unchanged for the same preset, steps and thread count.
+// --wide off runs the pair loop's distance test one entry at a time where the CPU could take
+// four (AVX2): the same bits, for timing one against the other.
 // --prepared FILE keeps the prepared cell (before --skin and --tile) in FILE: the first run
 // writes it, later runs of the same preset and scale read it and skip the half-minute
 // preparation, so that paired A/B runs and callgrind's instruction counts see the same cell.
@@ -175,7 +177,7 @@ int main(int argc, char** argv) {
   long long steps = 2000, warmup = 1000;
   double skin_override = 0;  // m; 0: ShearCell's rule
   int tile_x = 1, tile_y = 1;
-  std::string substeps, prepared;
+  std::string substeps, prepared, wide = "on";
   for (int i = 1; i + 1 < argc; i += 2) {
     const std::string k = argv[i], v = argv[i + 1];
     if (k == "--preset")
@@ -196,6 +198,8 @@ int main(int argc, char** argv) {
       substeps = v;
     else if (k == "--prepared")
       prepared = v;
+    else if (k == "--wide")
+      wide = v;
     else if (k == "--tile")
       std::sscanf(v.c_str(), "%d,%d", &tile_x, &tile_y);
     else {
@@ -203,6 +207,11 @@ int main(int argc, char** argv) {
       return 2;
     }
   }
+  if (wide != "on" && wide != "off") {
+    std::cerr << "dem_bench: --wide " << wide << ": on or off\n";
+    return 2;
+  }
+  const bool four_wide = dem::set_wide_distance_test(wide == "on");
   auto scene_r = dem_preset(preset, scale);
   if (!scene_r.is_ok()) {
     std::cerr << "dem_bench: " << scene_r.status().message() << "\n";
@@ -255,9 +264,10 @@ int main(int argc, char** argv) {
   const DemScene resolved = dem::ShearCell(scene, 1).scene();
   std::printf(
       "# %s/%s: %zu particles, dt = %.3g s, intruder sub-steps %d, %lld warm-up + %lld timed "
-      "steps\n",
+      "steps; distance test %s\n",
       preset.c_str(), scale.c_str(), state.system.p.size(), resolved.dt_s,
-      resolved.intruder == Intruder::kNone ? 1 : resolved.intruder_substeps, warmup, steps);
+      resolved.intruder == Intruder::kNone ? 1 : resolved.intruder_substeps, warmup, steps,
+      four_wide ? "four entries at a time (AVX2)" : "one entry at a time");
   const long rss_before_kib = peak_rss_kib();  // the preparation's cell and the libraries
   std::printf("%-8s %-12s %-16s %-10s %-19s %s\n", "threads", "wall_s", "particle_steps/s",
               "rebuilds", "simulated_s/wall_s", "state_hash");

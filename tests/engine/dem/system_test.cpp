@@ -32,6 +32,18 @@ ContactLaw law(double gamma, bool pem, double mu = 0) {
   return l;
 }
 
+// A granular gas for the determinism tests: n grains of radius 0.6 mm at random in a 12 mm
+// periodic box, between heights of 1 and 11 mm (they fall onto the bottom plane).
+constexpr double kGasBox = 0.012;
+Particles gas(std::uint64_t seed, int n) {
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> u(0, 1);
+  Particles p;
+  for (int i = 0; i < n; ++i)
+    p.add(u(rng) * kGasBox, u(rng) * kGasBox, 0.001 + u(rng) * 0.01, 6e-4, kRho, Role::kBulk, 0);
+  return p;
+}
+
 struct Collision {
   double restitution, duration_s;
 };
@@ -275,12 +287,7 @@ TEST(Determinism, SameStateSameThreadsSameBits) {
   // of the second's from its back, where two threads take ranges from each other as each
   // gets ahead.
   auto run = [](int threads, bool in_turn = false) {
-    std::mt19937_64 rng(9);
-    std::uniform_real_distribution<double> u(0, 1);
-    Particles p;
-    for (int i = 0; i < 300; ++i)
-      p.add(u(rng) * 0.012, u(rng) * 0.012, 0.001 + u(rng) * 0.01, 6e-4, kRho, Role::kBulk, 0);
-    System s(p, 0.012, 0.012, law(12, true, 0.5), 1e-7, 9.81, true);
+    System s(gas(9, 300), kGasBox, kGasBox, law(12, true, 0.5), 1e-7, 9.81, true);
     s.set_threads(threads, in_turn);
     s.initialise();
     for (int k = 0; k < 3000; ++k) s.step();
@@ -296,20 +303,42 @@ TEST(Determinism, SameStateSameThreadsSameBits) {
   EXPECT_NE(two, run(1));  // else the last check could not tell a range from a thread
 }
 
+// The pair loop's distance test four entries at a time (AVX2) and one at a time (any CPU) do
+// the same operations on each entry, so they give the same bits, through contacts that form
+// and part (histories set and cleared) and the rebuilds between. On a CPU without AVX2 both
+// runs take the one-at-a-time path, and the test checks only that they agree with each other.
+TEST(Determinism, FourWideDistanceTestGivesTheBitsOfTheScalarOne) {
+  Particles p = gas(11, 400);
+  std::mt19937_64 rng(12);
+  std::uniform_real_distribution<double> u(-0.5, 0.5);
+  for (int i = 0; i < 400; ++i) p.vx[i] = u(rng), p.vy[i] = u(rng);
+  auto run = [&](bool wide) {
+    const bool used = set_wide_distance_test(wide);
+    EXPECT_TRUE(!used || wide);
+    System s(p, kGasBox, kGasBox, law(12, true, 0.5), 1e-7, 9.81, true);
+    s.set_reorder(true);
+    s.initialise();
+    s.steps(3000);
+    set_wide_distance_test(true);
+    EXPECT_GT(s.rebuilds(), 2);
+    return std::array{s.particles().x, s.particles().z, s.particles().vx, s.particles().wy};
+  };
+  const bool avx2 = set_wide_distance_test(true);
+  const auto wide = run(true), scalar = run(false);
+  EXPECT_EQ(wide, scalar) << (avx2 ? "four-wide against scalar" : "scalar against scalar");
+  EXPECT_NE(wide[1], std::vector<double>(p.z)) << "nothing moved";
+}
+
 // restore() into a system that has moved on since the snapshot: what the step derives from the
 // state and keeps between steps (the pair loop's packed positions, the ranges, the rebuild
 // test's layers) must follow the restored state, not the one the system had. The continued
 // run, a fresh system restored from the snapshot and the moved-on one restored from it all
 // give the same bits, on one thread and on two.
 TEST(Restore, IntoASystemThatHasMovedOnGivesTheSameBits) {
-  std::mt19937_64 rng(4);
-  std::uniform_real_distribution<double> u(0, 1);
-  Particles p;
-  for (int i = 0; i < 300; ++i)
-    p.add(u(rng) * 0.012, u(rng) * 0.012, 0.001 + u(rng) * 0.01, 6e-4, kRho, Role::kBulk, 0);
+  const Particles p = gas(4, 300);
   for (const int threads : {1, 2}) {
     auto make = [&] {
-      auto s = std::make_unique<System>(p, 0.012, 0.012, law(12, true, 0.5), 1e-7, 9.81, true);
+      auto s = std::make_unique<System>(p, kGasBox, kGasBox, law(12, true, 0.5), 1e-7, 9.81, true);
       s->set_threads(threads);
       s->set_reorder(true);
       s->initialise();
