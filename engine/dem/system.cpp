@@ -1103,36 +1103,42 @@ void System::rebuild() {
   if (!hist || old.start.empty()) std::fill(touched_.begin(), touched_.end(), 0);
   if (hist) {
     const std::size_t m = nl.partner.size();
-    if (old.start.empty()) {
+    if (old.start.empty() || old.hx.size() != old.partner.size()) {
       nl.hx.assign(m, 0), nl.hy.assign(m, 0), nl.hz.assign(m, 0);
+      std::fill(touched_.begin(), touched_.end(), 0);
     } else {
-      // Every entry is written below (a new pair's history is zero), on the threads.
-      nl.hx.resize(m), nl.hy.resize(m), nl.hz.resize(m);
-      // Old indices of new particles (identity without reordering). A reordered pair may have
-      // changed owner; its history is then found under the other particle, with the sign
-      // flipped (the elastic displacement of i relative to j is minus that of j relative to i).
-      auto old_of = [&](std::int32_t i) { return perm.empty() ? i : perm[i]; };
-      run_equal_parts(n, nparts, [&](int, std::size_t ib, std::size_t ie) {
-        for (std::size_t i = ib; i < ie; ++i) {
-          const std::int32_t oi = old_of(std::int32_t(i));
-          const auto ob = old.start[oi], oe = old.start[oi + 1];
-          for (auto e = nl.start[i]; e < nl.start[i + 1]; ++e) {
-            const std::int32_t oj = old_of(nl.partner[e]);
-            nl.hx[e] = 0, nl.hy[e] = 0, nl.hz[e] = 0;
-            bool found = false;
-            for (auto o = ob; o < oe && !found; ++o) {
-              if (old.partner[o] == oj) {
-                nl.hx[e] = old.hx[o], nl.hy[e] = old.hy[o], nl.hz[e] = old.hz[o];
-                found = true;
-              }
-            }
-            for (auto o = old.start[oj]; !found && !perm.empty() && o < old.start[oj + 1]; ++o) {
-              if (old.partner[o] == oi) {
-                nl.hx[e] = -old.hx[o], nl.hy[e] = -old.hy[o], nl.hz[e] = -old.hz[o];
-                found = true;
-              }
-            }
-            touched_[std::size_t(e)] = has_history(nl, std::size_t(e));
+      // A new pair's history is zero; only the old entries that have one (the pairs that
+      // touched at their last evaluation: about one entry in twenty) are looked up in the new
+      // list, instead of every new entry being looked up in the old one (0.32 ms a rebuild on
+      // one thread, paper L2). A reordered pair may have changed owner; its history is then
+      // found under the other particle, with the sign flipped (the elastic displacement of i
+      // relative to j is minus that of j relative to i). A zero history is +0 here, where
+      // looking every entry up moved a flipped one as -0: no state hash changed (1, 2 and 3
+      // threads, paper L2; L5; sub-stepped S1), and has_history is false for both.
+      nl.hx.assign(m, 0.0), nl.hy.assign(m, 0.0), nl.hz.assign(m, 0.0);
+      std::fill(touched_.begin(), touched_.end(), 0);
+      std::vector<std::int32_t>& inv = inv_perm_;  // new index of each old particle
+      inv.resize(n);
+      for (std::size_t k = 0; k < n; ++k)
+        inv[perm.empty() ? k : std::size_t(perm[k])] = std::int32_t(k);
+      auto find = [&](std::int32_t i, std::int32_t j) {  // the entry of j in i's new row, or -1
+        for (auto e = nl.start[i]; e < nl.start[i + 1]; ++e) {
+          if (nl.partner[e] == j) return e;
+        }
+        return std::int32_t(-1);
+      };
+      // Each pair is in one row of the old list and one of the new: the writes never meet.
+      run_equal_parts(n, nparts, [&](int, std::size_t ob, std::size_t oe) {
+        for (std::size_t oi = ob; oi < oe; ++oi) {
+          for (auto o = old.start[oi]; o < old.start[oi + 1]; ++o) {
+            if (!has_history(old, std::size_t(o))) continue;
+            const std::int32_t i = inv[oi], j = inv[std::size_t(old.partner[o])];
+            double sgn = 1;
+            std::int32_t e = find(i, j);
+            if (e < 0) e = find(j, i), sgn = -1;
+            if (e < 0) continue;  // parted beyond the cut-off: its history goes
+            nl.hx[e] = sgn * old.hx[o], nl.hy[e] = sgn * old.hy[o], nl.hz[e] = sgn * old.hz[o];
+            touched_[std::size_t(e)] = 1;
           }
         }
       });

@@ -290,6 +290,7 @@ class System {
   std::vector<std::vector<std::int32_t>> lid_idx_;  // per range: the lid's particles, ascending
   std::vector<std::vector<double>> permute_tmp_;    // per thread, reused at every rebuild
   NeighborList spare_list_;                         // the list before last: reused buffers
+  std::vector<std::int32_t> inv_perm_;              // rebuild: each old index's new one
   std::vector<double> work_;                        // balance_ranges' work, then its sums
   std::vector<std::uint8_t> search_flags_;          // per particle, rebuilt at every rebuild
   std::vector<std::vector<std::int32_t>> search_parts_;  // per search part: its partners
