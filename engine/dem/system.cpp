@@ -103,6 +103,7 @@ struct ContactBatch {
 // Not under ThreadSanitizer, whose runtime is not set up yet when the loader runs the
 // resolver (it crashed there).
 #if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__) && !defined(__SANITIZE_THREAD__)
+#define SEGSCALE_X86_MULTIVERSION 1  // also the distance test's own choice (find_touching)
 #define SEGSCALE_SIMD_CLONES [[gnu::target_clones("avx2", "default")]]
 #else
 #define SEGSCALE_SIMD_CLONES
@@ -232,7 +233,7 @@ std::atomic<bool> wide_distance_test{true};  // set_wide_distance_test()
 // The four-wide test where the CPU has AVX2 (chosen once, at the first call), else one entry
 // at a time. Not under ThreadSanitizer (see SEGSCALE_SIMD_CLONES) nor on other compilers and
 // CPUs: the scalar loop there.
-#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__) && !defined(__SANITIZE_THREAD__)
+#ifdef SEGSCALE_X86_MULTIVERSION
 template <bool kTangential, class... A>
 [[gnu::target("avx2")]] std::int32_t find_touching_avx2(A&&... args) {
   return find_touching_in<kTangential, true>(std::forward<A>(args)...);
@@ -412,7 +413,7 @@ inline void add_to_planes(const PlaneForces& planes, double* pfx, double* pfz, d
 
 bool set_wide_distance_test(bool on) {
   wide_distance_test.store(on, std::memory_order_relaxed);
-#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__) && !defined(__SANITIZE_THREAD__)
+#ifdef SEGSCALE_X86_MULTIVERSION
   return on && __builtin_cpu_supports("avx2");
 #else
   return false;

@@ -214,7 +214,7 @@ class System {
   template <bool kTangential>
   void compute_forces(PlaneForces* planes, double kick_h, bool drift_next = false);
   // xyzr_: each particle's x, y, z and radius side by side, so that the pair loop's distance
-  // test loads a particle in one instruction from one line (it read four arrays: 6 % faster on
+  // test loads a particle in one instruction from one line (it read four arrays: 7 % faster on
   // one thread, paper L2). pack_positions() fills it all and sets packed_; pack(i) keeps
   // particle i current once moved.
   void pack_positions();
