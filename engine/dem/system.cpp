@@ -1101,13 +1101,12 @@ void System::rebuild() {
   });
 
   nl.hx.clear(), nl.hy.clear(), nl.hz.clear();
-  if (!hist || old.start.empty()) std::fill(touched_.begin(), touched_.end(), 0);
+  // No pair has a history until the transfer below gives it its old one.
+  std::fill(touched_.begin(), touched_.end(), 0);
   if (hist) {
     const std::size_t m = nl.partner.size();
-    if (old.start.empty() || old.hx.size() != old.partner.size()) {
-      nl.hx.assign(m, 0), nl.hy.assign(m, 0), nl.hz.assign(m, 0);
-      std::fill(touched_.begin(), touched_.end(), 0);
-    } else {
+    nl.hx.assign(m, 0.0), nl.hy.assign(m, 0.0), nl.hz.assign(m, 0.0);
+    if (!old.start.empty() && old.hx.size() == old.partner.size()) {
       // A new pair's history is zero; only the old entries that have one (the pairs that
       // touched at their last evaluation: about one entry in twenty) are looked up in the new
       // list, instead of every new entry being looked up in the old one (0.32 ms a rebuild on
@@ -1116,8 +1115,6 @@ void System::rebuild() {
       // relative to j is minus that of j relative to i). A zero history is +0 here, where
       // looking every entry up moved a flipped one as -0: no state hash changed (1, 2 and 3
       // threads, paper L2; L5; sub-stepped S1), and has_history is false for both.
-      nl.hx.assign(m, 0.0), nl.hy.assign(m, 0.0), nl.hz.assign(m, 0.0);
-      std::fill(touched_.begin(), touched_.end(), 0);
       std::vector<std::int32_t>& inv = inv_perm_;  // new index of each old particle
       inv.resize(n);
       for (std::size_t k = 0; k < n; ++k)
