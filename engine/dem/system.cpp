@@ -140,9 +140,11 @@ SEGSCALE_SIMD_CLONES void batch_contacts(double* __restrict a, std::size_t n, co
 typedef double V4 __attribute__((vector_size(32)));
 typedef std::int64_t V4m __attribute__((vector_size(32)));
 
-// The distance test over list entries [k, ke) (owner[k] and partner[k] the pair), appending
-// each touching pair's index, separation and squared distance to the batch from slot n until it
-// is full. A separated pair's tangential history is zeroed. Returns the entry it stopped at.
+// The distance test over list entries [k0, k) (owner[k] and partner[k] the pair), from the last
+// down (the pair loop runs the list backwards: see System::bounds_), appending each touching
+// pair's index, separation and squared distance to the batch from slot n until it is full. A
+// separated pair's tangential history is zeroed. Returns the entry it stopped before (k0 when
+// it finished).
 // Each particle's x, y, z and radius come from one line of the packed copy
 // (System::pack_positions). kWide (AVX2 only: in SSE2 registers the same code ran 2.3x slower
 // than scalar): four entries at a time, one per lane, four particles' loads transposed into the
@@ -152,7 +154,7 @@ typedef std::int64_t V4m __attribute__((vector_size(32)));
 // touched (and so may have a history to clear) costs no branch per entry.
 template <bool kTangential, bool kWide>
 [[gnu::always_inline]] inline std::int32_t find_touching_in(
-    std::int32_t k, std::int32_t ke, const std::int32_t* __restrict owner,
+    std::int32_t k0, std::int32_t k, const std::int32_t* __restrict owner,
     const std::int32_t* __restrict partner, const double* __restrict xyzr, double L, double W,
     double* __restrict hx, double* __restrict hy, double* __restrict hz,
     std::uint8_t* __restrict touched, double* __restrict a, std::int32_t* __restrict idx,
@@ -198,10 +200,10 @@ template <bool kTangential, bool kWide>
     const V4 h = V4{} + 0.5 * box;
     d = d > h ? d - box : (d < -h ? d + box : d);
   };
-  for (; kWide && k + 4 <= ke && n + 4 <= S; k += 4) {
+  for (; kWide && k - 4 >= k0 && n + 4 <= S; k -= 4) {
     V4 xi, yi, zi, ri, xj, yj, zj, rj;
-    transpose(owner + k, xi, yi, zi, ri);
-    transpose(partner + k, xj, yj, zj, rj);
+    transpose(owner + (k - 4), xi, yi, zi, ri);
+    transpose(partner + (k - 4), xj, yj, zj, rj);
     V4 dx = xi - xj, dy = yi - yj;
     wrap(dx, L), wrap(dy, W);
     const V4 dz = zi - zj;
@@ -209,20 +211,21 @@ template <bool kTangential, bool kWide>
     const V4 r2 = dx * dx + dy * dy + dz * dz;
     const V4m touch = r2 < rs * rs;
     std::uint32_t had = 0;
-    if constexpr (kTangential) __builtin_memcpy(&had, touched + k, sizeof had);
+    if constexpr (kTangential) __builtin_memcpy(&had, touched + (k - 4), sizeof had);
     if (__builtin_expect(((touch[0] | touch[1] | touch[2] | touch[3]) == 0) & (had == 0), 1))
       continue;
-    for (int q = 0; q < 4; ++q) settle(k + q, dx[q], dy[q], dz[q], r2[q], touch[q] != 0);
+    for (int q = 3; q >= 0; --q) settle(k - 4 + q, dx[q], dy[q], dz[q], r2[q], touch[q] != 0);
   }
-  // One at a time: every entry (not kWide), or the last ones and those while the batch has room
-  // for fewer than four.
-  for (; k < ke && n < S; ++k) {
-    const double* pi = xyzr + 4 * std::size_t(owner[k]);
-    const double* pj = xyzr + 4 * std::size_t(partner[k]);
+  // One at a time: every entry (not kWide), or the first ones and those while the batch has
+  // room for fewer than four.
+  for (; k > k0 && n < S; --k) {
+    const std::int32_t e = k - 1;
+    const double* pi = xyzr + 4 * std::size_t(owner[e]);
+    const double* pj = xyzr + 4 * std::size_t(partner[e]);
     const double dx = min_image(pi[0] - pj[0], L), dy = min_image(pi[1] - pj[1], W);
     const double dz = pi[2] - pj[2], rs = pi[3] + pj[3];
     const double r2 = dx * dx + dy * dy + dz * dz;
-    settle(k, dx, dy, dz, r2, r2 < rs * rs);
+    settle(e, dx, dy, dz, r2, r2 < rs * rs);
   }
   n_io = n;
   return k;
@@ -324,9 +327,18 @@ SEGSCALE_SIMD_CLONES void kick_drift(
   }
 }
 
+// u rounded to a multiple of 2^-32 m (0.23 nm): sums of such values are exact while below 2^21
+// m, so they do not depend on the order of the adds, and the layers' drifts (needs_rebuild)
+// are the same for any split of the particles into ranges. (q + M) - M rounds q to an integer
+// for |q| < 2^51 (the build does not reassociate floating-point adds); NaN stays NaN.
+inline double on_grid(double u) {
+  constexpr double kM = 0x1.8p52;
+  return ((u * 0x1p32 + kM) - kM) * 0x1p-32;
+}
+
 // Where each of n particles went since the rebuild, for the rebuild test (see needs_rebuild):
-// its streamwise displacement ux and its squared deviation d2 from its layer's predicted
-// drift. Vectorised apart from the running per-layer sums, which must add in index order.
+// its streamwise displacement ux (on_grid: for the layers' sums) and its squared deviation d2
+// from its layer's predicted drift. Vectorised apart from the running per-layer sums.
 SEGSCALE_SIMD_CLONES void displacements(std::size_t n, double L, double W,
                                         const double* __restrict x, const double* __restrict y,
                                         const double* __restrict z, const double* __restrict rx,
@@ -339,7 +351,7 @@ SEGSCALE_SIMD_CLONES void displacements(std::size_t n, double L, double W,
     const double dx = u - pred[layer[i]];
     const double dy = min_image(y[i] - ry[i], W);
     const double dz = z[i] - rz[i];
-    ux[i] = u, d2[i] = dx * dx + dy * dy + dz * dz;
+    ux[i] = on_grid(u), d2[i] = dx * dx + dy * dy + dz * dz;
   }
 }
 
@@ -494,10 +506,10 @@ bool System::needs_rebuild() {
   const std::size_t n = st_.p.size();
   if (n == 0) return false;
   const std::size_t nl = layer_n_.size();
-  // Per-range partials combined in range order: the same bits for a given thread count. Only
-  // the layers a range's particles are in (a few: they come layer by layer) and the lid's
-  // group, if it has lid particles, are read: the others hold +0, which would not change a
-  // sum (none of these sums is -0) nor a maximum. On two threads most of the ranges' arrays
+  // Per-range partials combined (exact sums, see on_grid, and maxima: the same for any split).
+  // Only the layers a range's particles are in (a few: they come layer by layer) and the
+  // lid's group, if it has lid particles, are read: the others hold +0, which would not change
+  // a sum (none of these sums is -0) nor a maximum. On two threads most of the ranges' arrays
   // were written on the other core, and reading all of them took about 1.2 us a step.
   auto& sum = layer_total_sum_;
   auto& md = layer_total_dev_;
@@ -663,7 +675,8 @@ void System::balance_ranges(bool work_known) {
       bounds_[t] = i;
     }
   }
-  spill_.resize(nt * nt), plane_buf_.resize(nt), lid_idx_.resize(nt);
+  spill_.resize(nt * nt), plane_rec_.resize(nt), lid_idx_.resize(nt);
+  defer_.resize(nt), lid_vals_.resize(nt);
   batch_.resize(nt), batch_idx_.resize(nt);
   index_ranges(work_known);
   layer_sum_.resize(nt), layer_dev_.resize(nt), layer_span_.resize(nt);
@@ -674,6 +687,7 @@ void System::index_ranges(bool entries_known) {
   const auto& p = st_.p;
   const std::size_t n = p.size();
   const std::size_t nt = bounds_.size() - 1;
+  deferred_.clear();
   free_.resize(n);
   for (std::size_t i = 0; i < n; ++i) {
     const bool fast = !fast_slot_.empty() && fast_slot_[i] >= 0;
@@ -709,6 +723,20 @@ void System::index_ranges(bool entries_known) {
       r.push_back(nl.start[i]), r.push_back(nl.start[i + 1]);
     }
     r.push_back(nl.start[bounds_[t + 1]]);
+  }
+  // Each range's particles that a higher range's rows reach (any entry, touching or not): a
+  // big particle's (the search's rank 1: larger than the cells are sized for) pairs with
+  // lower indices, in the ranges below its own.
+  if (nt == 1) return;
+  deferred_.assign(n, 0);
+  for (std::size_t t = 1; t < nt; ++t) {
+    for (std::size_t i = bounds_[t]; i < bounds_[t + 1]; ++i) {
+      if (p.radius[i] <= st_.r_cell_m || (!fast_slot_.empty() && fast_slot_[i] >= 0)) continue;
+      for (auto k = nl.start[i]; k < nl.start[i + 1]; ++k) {
+        const auto j = std::size_t(nl.partner[std::size_t(k)]);
+        if (j < bounds_[t]) deferred_[j] = 1;
+      }
+    }
   }
 }
 
@@ -1156,7 +1184,7 @@ void System::compute_forces(PlaneForces* planes, double kick_h, bool drift_next)
   const double L = length_m_, W = width_m_;
   const std::size_t np = planes ? planes->fz_n.size() : 0;
   max_overlap_.assign(nt, 0.0);
-  lid_part_.assign(nt, 0.0);
+  const std::uint8_t* deferred = deferred_.size() == p.size() ? deferred_.data() : nullptr;
   if (planes) {
     std::fill(planes->fx_n.begin(), planes->fx_n.end(), 0.0);
     std::fill(planes->fz_n.begin(), planes->fz_n.end(), 0.0);
@@ -1178,15 +1206,12 @@ void System::compute_forces(PlaneForces* planes, double kick_h, bool drift_next)
       std::fill(v->begin() + b, v->begin() + e, 0.0);
     std::vector<Spill>* spill = &spill_[std::size_t(t) * std::size_t(nt)];  // by owner range
     for (int u = 0; u < nt; ++u) spill[u].clear();
+    auto& defer = defer_[t];
+    defer.clear();
     double *fx = p.fx.data(), *fy = p.fy.data(), *fz = p.fz.data();
     double *tx = p.tx.data(), *ty = p.ty.data(), *tz = p.tz.data();
-    double *pfx = nullptr, *pfz = nullptr;
-    if (planes && t == 0) {
-      pfx = planes->fx_n.data(), pfz = planes->fz_n.data();
-    } else if (planes) {
-      plane_buf_[t].assign(2 * np, 0.0);
-      pfx = plane_buf_[t].data(), pfz = pfx + np;
-    }
+    auto& plane_rec = plane_rec_[t];
+    plane_rec.clear();
     const std::size_t own = e - b;
     double mo = 0;
     // Four passes per batch of touching pairs: the distance test over the list entries
@@ -1195,7 +1220,9 @@ void System::compute_forces(PlaneForces* planes, double kick_h, bool drift_next)
     // the sums, and so every result, are bit for bit those of a loop that does it all per pair).
     using F = ContactBatch;
     const ContactBatch a(batch_[t], batch_idx_[t]);
-    auto flush = [&](std::size_t n) {
+    // kDefer (a std::bool_constant): whether any particle is deferred (see bounds_), a
+    // compile-time choice so that one range, which defers none, pays no test per contact.
+    auto flush = [&](std::size_t n, auto kDefer) {
       for (std::size_t q = 0; q < n; ++q) {
         const auto k = a.k[q];
         const auto i = std::size_t(a.i[q]), j = std::size_t(a.j[q]);
@@ -1220,10 +1247,21 @@ void System::compute_forces(PlaneForces* planes, double kick_h, bool drift_next)
         mo = std::max(mo, a[F::kOverlap][q]);
         if constexpr (kTangential) {
           nl.hx[k] = a[F::kHx][q], nl.hy[k] = a[F::kHy][q], nl.hz[k] = a[F::kHz][q];
-          tx[i] += ri * cx, ty[i] += ri * cy, tz[i] += ri * cz;
         }
-        fx[i] += fxi, fy[i] += fyi, fz[i] += fzi;
-        if (j - b < own) {
+        // Torques only with friction (c is not computed without; a recorded +0 changes no
+        // sum: none starts at -0).
+        const double ci = kTangential ? ri : 0.0, cj = kTangential ? rj : 0.0;
+        const double tcx = kTangential ? cx : 0.0, tcy = kTangential ? cy : 0.0,
+                     tcz = kTangential ? cz : 0.0;
+        if (kDefer && deferred[i]) [[unlikely]] {
+          defer.push_back({std::int32_t(i), {fxi, fyi, fzi, ci * tcx, ci * tcy, ci * tcz}});
+        } else {
+          if constexpr (kTangential) tx[i] += ri * cx, ty[i] += ri * cy, tz[i] += ri * cz;
+          fx[i] += fxi, fy[i] += fyi, fz[i] += fzi;
+        }
+        if (kDefer && j - b < own && deferred[j]) [[unlikely]] {
+          defer.push_back({std::int32_t(j), {-fxi, -fyi, -fzi, cj * tcx, cj * tcy, cj * tcz}});
+        } else if (j - b < own) {
           fx[j] -= fxi, fy[j] -= fyi, fz[j] -= fzi;
           if constexpr (kTangential) tx[j] += rj * cx, ty[j] += rj * cy, tz[j] += rj * cz;
         } else {
@@ -1233,7 +1271,12 @@ void System::compute_forces(PlaneForces* planes, double kick_h, bool drift_next)
               std::upper_bound(bounds_.begin() + 1, bounds_.end(), j) - bounds_.begin() - 1;
           spill[u].push_back({std::int32_t(j), {-fxi, -fyi, -fzi, rj * cx, rj * cy, rj * cz}});
         }
-        if (np) add_to_planes(*planes, pfx, pfz, p.z[i], p.z[j], fxi, fzi);
+        if (np && t == nt - 1) {
+          add_to_planes(*planes, planes->fx_n.data(), planes->fz_n.data(), p.z[i], p.z[j], fxi,
+                        fzi);
+        } else if (np) {
+          plane_rec.push_back({p.z[i], p.z[j], fxi, fzi});
+        }
       }
     };
     // Entry by entry, not row by row: rows are a few entries long, and the end of each was a
@@ -1241,19 +1284,23 @@ void System::compute_forces(PlaneForces* planes, double kick_h, bool drift_next)
     const auto& runs = runs_[t];
     std::size_t n = 0;
     double *hx = nl.hx.data(), *hy = nl.hy.data(), *hz = nl.hz.data();
-    for (std::size_t r = 0; r + 1 < runs.size(); r += 2) {
-      for (auto k = runs[r]; k < runs[r + 1];) {
-        k = find_touching<kTangential>(k, runs[r + 1], owner_.data(), nl.partner.data(), xyzr, L, W,
+    for (std::size_t r = runs.size(); r >= 2; r -= 2) {  // backwards (see bounds_)
+      for (auto k = runs[r - 1]; k > runs[r - 2];) {
+        k = find_touching<kTangential>(runs[r - 2], k, owner_.data(), nl.partner.data(), xyzr, L, W,
                                        hx, hy, hz, touched_.data(), a.base, a.k, n);
-        if (n == F::kSize) flush(n), n = 0;
+        if (n == F::kSize && deferred) flush(n, std::true_type{}), n = 0;
+        if (n == F::kSize) flush(n, std::false_type{}), n = 0;
       }
     }
-    flush(n);
+    if (deferred)
+      flush(n, std::true_type{});
+    else
+      flush(n, std::false_type{});
     max_overlap_[t] = mo;
   });
-  for (int u = 1; u < nt && planes; ++u) {
-    const double* q = plane_buf_[u].data();
-    for (std::size_t k = 0; k < np; ++k) planes->fx_n[k] += q[k], planes->fz_n[k] += q[np + k];
+  for (int u = nt - 2; u >= 0 && np; --u) {  // in the pair loop's order (see bounds_)
+    for (const auto& c : plane_rec_[std::size_t(u)])
+      add_to_planes(*planes, planes->fx_n.data(), planes->fz_n.data(), c[0], c[1], c[2], c[3]);
   }
   stats_.max_overlap_frac = *std::max_element(max_overlap_.begin(), max_overlap_.end());
 
@@ -1274,13 +1321,19 @@ void System::compute_forces(PlaneForces* planes, double kick_h, bool drift_next)
         p.tx[j] += sp.f[3], p.ty[j] += sp.f[4], p.tz[j] += sp.f[5];
       }
     };
-    for (int u = 0; u < nt; ++u) {  // in range order: the same sums as any thread count's order
-      if (u != t) apply(spill_[std::size_t(u) * std::size_t(nt) + std::size_t(t)]);
-    }
+    // In the pair loop's order, the list backwards (see bounds_): the higher ranges' spills
+    // (only deferred particles have any), the deferred particles' own terms, the lower ranges'
+    // spills.
+    for (int u = nt - 1; u > t; --u)
+      apply(spill_[std::size_t(u) * std::size_t(nt) + std::size_t(t)]);
+    apply(defer_[std::size_t(t)]);
+    for (int u = t - 1; u >= 0; --u)
+      apply(spill_[std::size_t(u) * std::size_t(nt) + std::size_t(t)]);
     apply(fast_spill_);  // the sub-stepped particles' pairs, averaged over the step
     // The lid's force: its particles' contact forces and the grains' pushes on its plane,
     // added in index order.
-    double lid_fz = 0;
+    auto& lid_vals = lid_vals_[std::size_t(t)];
+    lid_vals.clear();
     std::array<double, kBlock> lid_f;
     const auto& lid_idx = lid_idx_[t];
     std::size_t li = 0;
@@ -1295,14 +1348,15 @@ void System::compute_forces(PlaneForces* planes, double kick_h, bool drift_next)
       for (; li < lid_idx.size() && std::size_t(lid_idx[li]) < ce; ++li)
         lid_f[std::size_t(lid_idx[li]) - c] = p.fz[std::size_t(lid_idx[li])];
       for (std::size_t i = 0; i < ce - c; ++i) {
-        if (lid_f[i] != 0) lid_fz += lid_f[i];  // a zero would not change the sum
+        if (lid_f[i] != 0) lid_vals.push_back(lid_f[i]);  // a zero would not change the sum
       }
     }
-    lid_part_[t] = lid_fz;
     if (drift_next) drift_range(t, b, e);  // the next step's, in this job: one hand-off less
   });
   lid.fz_n = 0;
-  for (double f : lid_part_) lid.fz_n += f;  // in range order
+  for (const auto& v : lid_vals_) {  // in range order: index order
+    for (const double f : v) lid.fz_n += f;
+  }
 }
 
 void System::pack_positions() {
@@ -1387,7 +1441,7 @@ void System::drift_range(int t, std::size_t b, std::size_t e) {
         la = a, lsum = sum[std::size_t(a)], ldev = dev[std::size_t(a)];
         lo = std::min(lo, a), hi = std::max(hi, a);
       }
-      lsum += ux[i - c];
+      lsum += ux[i - c];  // exact (on_grid)
       ldev = std::max(ldev, d2[i - c]);
     }
   }
@@ -1420,7 +1474,7 @@ void System::drift_lid(int t) {
     const double dx = u - layer_pred_[a];
     const double dy = min_image(p.y[i] - st_.ref_y[i], W);
     const double dz = p.z[i] - st_.ref_z[i];
-    lsum += u, ldev = std::max(ldev, dx * dx + dy * dy + dz * dz);
+    lsum += on_grid(u), ldev = std::max(ldev, dx * dx + dy * dy + dz * dz);
   }
   layer_sum_[std::size_t(t)][a] = lsum, layer_dev_[std::size_t(t)][a] = ldev;
   vmax_part_[std::size_t(t)] = v2max;

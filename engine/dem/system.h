@@ -277,16 +277,32 @@ class System {
   // the same number of list entries plus particles (the pair loop's and the integration's
   // work), recomputed at each rebuild. A pair loop range adds forces straight into the
   // particles it owns and spills those on other ranges' particles (the pairs across a range
-  // boundary: a few per cent) into spill_[t * ranges + u] for the owner u of its particle,
-  // which the owners add in range order.
+  // boundary: a few per cent) into spill_[t * ranges + u] for the owner u of its particle.
+  // Every sum is kept in the order one thread adds it, so that results do not depend on the
+  // split, and so not on the thread count (bit for bit). The pair loop runs the list
+  // backwards, from its last entry to its first: an ordinary particle's terms then come from
+  // its own row, then from the rows of lower indices that list it, so its own range's terms
+  // (added straight away) all come before the lower ranges' spills (added in the second
+  // pass, from the nearest range down). Only a big particle's row also lists lower indices:
+  // a particle in a lower range that such a row reaches (deferred_) gets that spill first,
+  // so its own range records its terms (defer_) and adds them after the higher ranges'
+  // spills. (Run forwards, every particle that a lower range's rows reach, about a layer
+  // above each boundary, would have to wait so.)
   std::vector<std::size_t> bounds_;
   struct Spill {
     std::int32_t j;
     double f[6];  // fx, fy, fz, tx, ty, tz
   };
   std::vector<std::vector<Spill>> spill_;
-  std::vector<std::vector<double>> plane_buf_;      // per range: fx then fz of each plane
-  std::vector<double> max_overlap_, lid_part_;      // per range
+  // Per range (not the last): its contacts' (z_i, z_j, fx, fz) for the plane sums, added
+  // after the pair loop from the last range down, the pair loop's order on one thread.
+  std::vector<std::vector<std::array<double, 4>>> plane_rec_;
+  std::vector<double> max_overlap_;            // per range
+  std::vector<std::vector<double>> lid_vals_;  // per range: the lid's terms, in index order
+  // Per range: the contact terms of its deferred particles, in the pair loop's order; and per
+  // particle, whether it is deferred: a big particle's row in a higher range reaches it.
+  std::vector<std::vector<Spill>> defer_;
+  std::vector<std::uint8_t> deferred_;
   std::vector<std::vector<std::int32_t>> lid_idx_;  // per range: the lid's particles, ascending
   std::vector<std::vector<double>> permute_tmp_;    // per thread, reused at every rebuild
   NeighborList spare_list_;                         // the list before last: reused buffers
@@ -340,6 +356,8 @@ class System {
   std::vector<int> layer_part_n_;  // assign_layers' counts per part of the particles
   // Per range, per layer: the sum of streamwise drifts and the largest squared deviation from
   // the predicted drift, measured while the particles are moved (one pass, no second read).
+  // Sums of drifts rounded to a grid (on_grid in system.cpp): exact, so the same for any split
+  // of the particles into ranges, and so the same rebuilds (see bounds_).
   std::vector<std::vector<double>> layer_sum_, layer_dev_;
   std::vector<std::array<std::int32_t, 2>> layer_span_;    // per range: its first and last layer
   std::vector<double> layer_total_sum_, layer_total_dev_;  // needs_rebuild's sums over ranges

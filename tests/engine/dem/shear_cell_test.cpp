@@ -238,11 +238,10 @@ TEST(ShearCell, ReorderingChangesOnlyLabelsAndRounding) {
 
 // With several threads each one adds pair forces straight into the particles of its own range
 // and hands the rest (pairs across a range boundary, and a big intruder's, owned by the big
-// particle whatever the index) to their owners. A force lost or counted twice would move the
-// grains by far more than rounding within 50 steps; done right, 2 and 3 threads follow the
-// 1-thread trajectory up to rounding, plane sums included. Tolerance 1e-9 relative: 50 steps of
-// a dense bed amplify 1e-16 differences by a few orders of magnitude, no more.
-TEST(ShearCell, ThreadCountChangesOnlyRounding) {
+// particle whatever the index) to their owners, and every sum keeps the order of one thread.
+// A force lost, counted twice or added out of order would change the bits within 50 steps;
+// done right, 2 and 3 threads give the 1-thread trajectory to the bit, plane sums included.
+TEST(ShearCell, ThreadCountChangesNoBit) {
   const auto s = small_cell("L2");  // its 2.25 mm intruder is a big particle
   ShearCell cell(s, 1);
   ASSERT_TRUE(cell.prepare(nullptr, {}).is_ok());
@@ -272,19 +271,17 @@ TEST(ShearCell, ThreadCountChangesOnlyRounding) {
   };
   const Run a = run(1);
   EXPECT_GT(a.rebuilds, 0);  // the ranges were rebalanced at least once
-  auto close = [](const std::vector<double>& x, const std::vector<double>& y, const char* what) {
-    ASSERT_EQ(x.size(), y.size());
-    double worst = 0, scale = 0;
-    for (std::size_t i = 0; i < x.size(); ++i)
-      worst = std::max(worst, std::abs(x[i] - y[i])), scale = std::max(scale, std::abs(x[i]));
-    EXPECT_LT(worst, 1e-9 * scale) << what;
-  };
   for (int threads : {2, 3}) {
     const Run b = run(threads);
-    close(a.p.z, b.p.z, "z"), close(a.p.x, b.p.x, "x"), close(a.p.vz, b.p.vz, "vz");
-    close(a.p.wy, b.p.wy, "wy"), close(a.p.fz, b.p.fz, "fz"), close(a.p.tx, b.p.tx, "tx");
-    close(a.planes.fz_n, b.planes.fz_n, "plane fz"),
-        close(a.planes.fx_n, b.planes.fx_n, "plane fx");
+    EXPECT_EQ(a.rebuilds, b.rebuilds) << threads;
+    EXPECT_EQ(a.p.z, b.p.z) << threads;
+    EXPECT_EQ(a.p.x, b.p.x) << threads;
+    EXPECT_EQ(a.p.vz, b.p.vz) << threads;
+    EXPECT_EQ(a.p.wy, b.p.wy) << threads;
+    EXPECT_EQ(a.p.fz, b.p.fz) << threads;
+    EXPECT_EQ(a.p.tx, b.p.tx) << threads;
+    EXPECT_EQ(a.planes.fz_n, b.planes.fz_n) << threads;
+    EXPECT_EQ(a.planes.fx_n, b.planes.fx_n) << threads;
   }
 }
 

@@ -282,7 +282,7 @@ TEST(History, ClearedWhenThePairParts) {
   EXPECT_EQ(history(*r), none);
 }
 
-TEST(Determinism, SameStateSameThreadsSameBits) {
+TEST(Determinism, AnyThreadCountGivesTheBitsOfOne) {
   // in_turn: one thread runs both threads' shares, the first's own block and then the whole
   // of the second's from its back, where two threads take ranges from each other as each
   // gets ahead.
@@ -293,14 +293,16 @@ TEST(Determinism, SameStateSameThreadsSameBits) {
     for (int k = 0; k < 3000; ++k) s.step();
     return s.particles().z;
   };
-  // Bit for bit for a given thread count, whichever thread ran which range. Another thread
-  // count sums forces in another order, and a granular gas amplifies that rounding
-  // chaotically, so it is a different trajectory.
-  EXPECT_EQ(run(1), run(1));
-  const auto two = run(2);
-  EXPECT_EQ(two, run(2));
-  EXPECT_EQ(two, run(2, true));
-  EXPECT_NE(two, run(1));  // else the last check could not tell a range from a thread
+  // Every sum is added in the order one thread adds it, whatever the split into ranges and
+  // whichever thread ran which range. A granular gas amplifies a rounding difference
+  // chaotically (a force summed in another order, as before the deferred particles, made a
+  // different trajectory within these 3000 steps), so equal bits are the check.
+  const auto one = run(1);
+  EXPECT_EQ(one, run(1));
+  EXPECT_EQ(one, run(2));
+  EXPECT_EQ(one, run(2, true));
+  EXPECT_EQ(one, run(3));
+  EXPECT_EQ(one, run(3, true));
 }
 
 // The pair loop's distance test four entries at a time (AVX2) and one at a time (any CPU) do
