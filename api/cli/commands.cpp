@@ -210,10 +210,10 @@ int execute_scene(const api::Scene& scene_v, const ExecEnv& a, std::ostream& out
         << std::defaultfloat;
   };
   // Crash safety: a snapshot every 5 % of the shear; --resume continues from it. The tag ties a
-  // snapshot to the exact scene and thread count (both decide the trajectory's bits).
+  // snapshot to the exact scene (which decides the trajectory's bits; the thread count does
+  // not, so a run may resume on another).
   const std::string snap_path = a.out_dir + "/snapshot.bin";
-  const std::string tag =
-      storage::sha256_hex(api::to_json(*dem).dump() + "|threads=" + std::to_string(a.threads));
+  const std::string tag = storage::sha256_hex(api::to_json(*dem).dump());
   server::DemJobOptions opts;
   const long long steps = std::llround(dem->duration_s / with_resolved_dt(*dem).dt_s);
   opts.snapshot_every_steps = std::max(1000LL, steps / 20);

@@ -10,9 +10,9 @@
 //
 // Thread safety: one System is driven by one thread; it runs its own team of threads inside
 // step().
-// Determinism: for a given state and thread count a step gives identical bits (a partition of
-// the particles into ranges that depends only on the list and the thread count, per-range
-// buffers reduced in range order, whichever thread ran which range).
+// Determinism: for a given state a step gives identical bits on any number of threads, and
+// whichever thread ran which range: every sum is added in the order one thread adds it (see
+// bounds_), every other reduction is exact or a maximum.
 #pragma once
 
 #include <array>
@@ -118,8 +118,8 @@ class System {
   // Viscous drag -m v / tau on free particles (preparation only); tau <= 0 turns it off.
   void set_drag(double tau_s) { st_.drag_tau_s = tau_s; }
   // n threads (a team of them: see core/team.h). in_turn runs the n threads' shares one after
-  // another on the calling thread: the same bits as n threads, for checking that results
-  // depend on the thread count alone.
+  // another on the calling thread (the same bits, for checking that results do not depend on
+  // which thread ran which range).
   void set_threads(int n, bool in_turn = false);
   // The threads' time in the step's loops and waiting between them (zero on one thread).
   core::Team::Stats thread_stats() const { return team_->stats(); }
@@ -257,9 +257,9 @@ class System {
   double gravity_;
   bool bottom_plane_;
   int threads_ = 1;
-  // Particle ranges: one on one thread, kRangesPerThread per thread on more. Every per-range
-  // buffer and every ordered reduction is per range, so results depend on the range count
-  // (and so the thread count) alone, never on which thread ran which range.
+  // Particle ranges: one on one thread, kRangesPerThread per thread on more (results do not
+  // depend on the count: see bounds_). Tried on the paper L2 cell, two threads, paired rounds:
+  // 2, 3 and 6 per thread gave 1.008, 0.978 and 0.976 of 4.
   static constexpr int kRangesPerThread = 4;
   int ranges_ = 1;
   // Work stealing over the ranges: thread q owns a contiguous block of them and runs it from

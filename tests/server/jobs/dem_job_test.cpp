@@ -113,6 +113,42 @@ TEST(DemJob, ResumesFromADiskSnapshotOnTheSameTrajectory) {
   EXPECT_EQ(full.value().profile.pressure_pa, resumed.value().profile.pressure_pa);
 }
 
+// A dem job's results do not depend on its thread count, bit for bit (every sum in the step
+// is added in the order one thread adds it: System::bounds_), preparation and sampling
+// included; so a snapshot taken on one thread resumes on two on the same trajectory, and a
+// campaign gives the same numbers on a laptop and on a many-core server.
+TEST(DemJob, AnyThreadCountGivesTheSameResultsAndResumesAcrossThreadCounts) {
+  auto s = testing::small_cell("L2");
+  s.duration_s = 0.05;
+  const std::string path = ::testing::TempDir() + "job_snapshot_threads.bin";
+  int saved = 0;
+  DemJobOptions opts;
+  opts.snapshot_every_steps = 1000;
+  opts.save_snapshot = [&](const dem::ShearCellState& st) {
+    return saved++ == 0 ? storage::write_snapshot(path, st, "tag") : Status::ok();
+  };
+  auto one = run_dem_job(s, 1, nullptr, {}, opts);
+  ASSERT_TRUE(one.is_ok()) << one.status().message();
+  ASSERT_GE(saved, 2);
+  auto two = run_dem_job(s, 2, nullptr, {}, {});
+  ASSERT_TRUE(two.is_ok()) << two.status().message();
+  auto state = storage::read_snapshot(path, "tag");
+  ASSERT_TRUE(state.is_ok()) << state.status().message();
+  DemJobOptions resume;
+  resume.resume = &state.value();
+  auto resumed = run_dem_job(s, 3, nullptr, {}, resume);
+  ASSERT_TRUE(resumed.is_ok()) << resumed.status().message();
+  for (const auto* r : {&two.value(), &resumed.value()}) {
+    ASSERT_EQ(one.value().raw.samples.size(), r->raw.samples.size());
+    ASSERT_EQ(one.value().raw.intruder.size(), r->raw.intruder.size());
+    EXPECT_EQ(one.value().raw.intruder.back().z_m, r->raw.intruder.back().z_m);
+    EXPECT_EQ(one.value().raw.samples.back().plane_fz_n, r->raw.samples.back().plane_fz_n);
+    EXPECT_EQ(one.value().raw.samples.back().lid_z_m, r->raw.samples.back().lid_z_m);
+    EXPECT_EQ(one.value().profile.pressure_pa, r->profile.pressure_pa);
+    EXPECT_EQ(one.value().profile.vx_mps, r->profile.vx_mps);
+  }
+}
+
 // What the daemon's shutdown (SIGTERM) does to a running dem job: its cancel token is set,
 // the job stops within 200 steps and saves the state it reached, and the next start resumes
 // from that snapshot. The resumed run must end on the uninterrupted run's trajectory, bit for
