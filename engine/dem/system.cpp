@@ -1305,8 +1305,8 @@ void System::compute_forces(PlaneForces* planes, double kick_h, bool drift_next)
   stats_.max_overlap_frac = *std::max_element(max_overlap_.begin(), max_overlap_.end());
 
   // The spilled forces, added by their owners (in the pair loop's order); then body forces,
-  // preparation drag and the flat backing planes (frictionless: they only keep grains from slipping
-  // through the gaps of the wall-particle layers).
+  // preparation drag and the flat backing planes (frictionless: they only keep grains from
+  // slipping through the gaps of the wall-particle layers).
   auto& lid = st_.lid;
   const double plane_top = lid.ref_z_m + lid.plane_offset_m;
   const double drag = st_.drag_tau_s > 0 ? 1.0 / st_.drag_tau_s : 0.0;
