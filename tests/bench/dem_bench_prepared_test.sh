@@ -3,7 +3,8 @@
 # prepared cell on the first run and reads it on the next, and both runs end in the same state
 # (the state_hash column) for each thread count. Two runs in two processes, so this also checks
 # that a thread count gives the same bits from run to run (the threads take ranges from each
-# other as each gets ahead; the result must not depend on who ran which).
+# other as each gets ahead; the result must not depend on who ran which), and that one and two
+# threads give the same bits (no result depends on the thread count: System::bounds_).
 #   dem_bench_prepared_test.sh DEM_BENCH
 set -euo pipefail
 bench=$1
@@ -21,5 +22,7 @@ a=$(hashes "$work/first.txt") b=$(hashes "$work/second.txt")
 [ "$(echo "$a" | wc -l)" = 2 ] || { echo "FAIL: expected two thread counts, got: $a"; exit 1; }
 echo "$a" | grep -qvE '^[12] [0-9a-f]{16}$' && { echo "FAIL: malformed hash line: $a"; exit 1; }
 [ "$a" = "$b" ] || { printf 'FAIL: state differs between runs\n%s\n--\n%s\n' "$a" "$b"; exit 1; }
+[ "$(echo "$a" | awk '{ print $2 }' | sort -u | wc -l)" = 1 ] ||
+  { printf 'FAIL: 1 and 2 threads end in different states\n%s\n' "$a"; exit 1; }
 echo "ok: $a" | tr '\n' ' '
 echo

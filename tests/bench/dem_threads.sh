@@ -9,7 +9,8 @@
 # to CPU 1, two threads, and two pinned one-thread runs side by side (what the two cores give
 # at most). It prints two threads against the faster core alone (the strict reading), against
 # the mean of the two cores, and against the side-by-side pair, with the share of the loops'
-# time the threads spent waiting (Team::stats), per round and as medians.
+# time the threads spent waiting (Team::stats), per round and as medians, and the state hashes
+# every run ended with (one: no result depends on the thread count).
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 preset=${1:-L2}
@@ -33,6 +34,8 @@ for r in $(seq "$rounds"); do
   taskset -c 0 "$bench" "${args[@]}" --threads 1 > "$work/s0.txt" &
   taskset -c 1 "$bench" "${args[@]}" --threads 1 > "$work/s1.txt"
   wait
+  for f in a b t s0 s1; do awk '$1 ~ /^[0-9]+$/ && NF == 6 { print $6 }' "$work/$f.txt"; done \
+    >> "$work/hashes.txt"
   idle=$(sed -n 's/.*threads idle \([0-9.]*\) %.*/\1/p' "$work/t.txt")
   printf '%s %s %s %s %s %s %s\n' "$r" "$(rate 1 "$work/a.txt")" "$(rate 1 "$work/b.txt")" \
     "$(rate 2 "$work/t.txt")" "$(rate 1 "$work/s0.txt")" "$(rate 1 "$work/s1.txt")" "${idle:-nan}"
@@ -53,3 +56,6 @@ awk '{ for (c = 2; c <= 10; ++c) v[c, NR] = $c }
     }
     printf "\n"
   }' "$work/rounds.txt"
+# Results do not depend on the thread count (System::bounds_): every run ends in one state.
+echo "# state hashes over all runs, 1 and 2 threads: $(sort -u "$work/hashes.txt" | tr '\n' ' ')" \
+  "($(sort -u "$work/hashes.txt" | wc -l) distinct; 1 expected)"
