@@ -766,8 +766,8 @@ void System::run_ranges(int nr, B&& begin, F&& f) {
     const auto front = std::uint64_t(nr * q / nt), end = std::uint64_t(nr * (q + 1) / nt);
     claims_[std::size_t(q)].store(front | end << 32, std::memory_order_relaxed);
   }
-  // Takes range `front` (from_front) or `end - 1` off thread q's block; -1 when it is empty.
-  // Even threads run their blocks front to back, odd ones back to front, and a thread that
+  // Takes range `front` (from_front) or `end - 1` off block q; -1 when it is empty. The
+  // owners of even blocks run them front to back, of odd ones back to front, and a thread that
   // has finished takes from the end of a block its owner reaches last, its partner's (q ^ 1)
   // first: with two threads, both work towards the boundary of their blocks from the far
   // ends, and only the few ranges where they meet change threads between loops. Each range's
@@ -787,7 +787,13 @@ void System::run_ranges(int nr, B&& begin, F&& f) {
         return int(from_front ? front : end - 1);
     }
   };
-  auto job = [&](int q) {
+  // Member m owns block nt - 1 - m: the calling thread (member 0) the top one, where the lid's
+  // particles are, which it moves between the jobs (drift_lid, once the lid's force is
+  // summed); in the other thread's block their lines crossed between the cores every step.
+  // Paper L2, two threads, paired rounds: +5.4 %, +4.3 % and +3.8 % (10 of 12, 10 of 10, 10
+  // of 10 won) with the vCPUs on separate dies, 0.999 (6 of 12) in a spell with a shared cache.
+  auto job = [&](int m) {
+    const int q = nt - 1 - m;
     for (int t; (t = claim(q, q % 2 == 0)) >= 0;) f(t, begin(t), begin(t + 1));
     const int partner = q ^ 1;
     if (partner < nt) {

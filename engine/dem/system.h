@@ -262,12 +262,12 @@ class System {
   // 2, 3 and 6 per thread gave 1.008, 0.978 and 0.976 of 4.
   static constexpr int kRangesPerThread = 4;
   int ranges_ = 1;
-  // Work stealing over the ranges: thread q owns a contiguous block of them and runs it from
-  // the front (even q) or the back (odd q), then takes what is left of the others' from the
-  // end their owners reach last (run_ranges). The vCPUs of a shared machine do not run alike
-  // (one ran 40 % slower than the other for whole runs here), which no static split can
-  // follow; stealing whole ranges keeps each thread on its own particles (and caches)
-  // otherwise. One word per thread: its next range (low half) and end (high half).
+  // Work stealing over the ranges: thread m owns a contiguous block of them, q = threads - 1 -
+  // m (see run_ranges), and runs it from the front (even q) or the back (odd q), then takes
+  // what is left of the others' from the end their owners reach last. The vCPUs of a shared
+  // machine do not run alike (one ran 40 % slower than the other for whole runs here), which
+  // no static split can follow; stealing whole ranges keeps each thread on its own particles
+  // (and caches) otherwise. One word per block: its next range (low half) and end (high half).
   std::unique_ptr<std::atomic<std::uint64_t>[]> claims_;
   std::unique_ptr<core::Team> team_ = std::make_unique<core::Team>(1);  // threads_ members
   bool reorder_ = false;
