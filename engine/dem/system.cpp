@@ -1128,18 +1128,26 @@ void System::rebuild() {
   // The pair loop's per-entry arrays (index_ranges' work, done here on the threads while the
   // list is in cache): each entry's row, and whether it has a history (below).
   owner_.resize(total), touched_.resize(total);
+  if (hist) {
+    nl.hx.resize(total), nl.hy.resize(total), nl.hz.resize(total);
+  } else {
+    nl.hx.clear(), nl.hy.clear(), nl.hz.clear();
+  }
   run_equal_parts(n, nparts, [&](int t, std::size_t b, std::size_t e) {
     for (std::size_t i = b; i < e; ++i) nl.start[i] += std::int32_t(base[t]);
     std::copy(parts[t].begin(), parts[t].end(), nl.partner.begin() + base[t]);
     fill_owners(b, e, std::int32_t(base[t] + parts[t].size()));
+    // No pair has a history until the transfer below gives it its old one. Zeroed here, each
+    // part its own entries (one serial pass over them took 76 us a rebuild on two threads,
+    // paper L2: most of their lines were last written on the other core).
+    const auto k0 = std::ptrdiff_t(base[t]), k1 = k0 + std::ptrdiff_t(parts[t].size());
+    std::fill(touched_.begin() + k0, touched_.begin() + k1, 0);
+    if (hist) {
+      for (auto* h : {&nl.hx, &nl.hy, &nl.hz}) std::fill(h->begin() + k0, h->begin() + k1, 0.0);
+    }
   });
 
-  nl.hx.clear(), nl.hy.clear(), nl.hz.clear();
-  // No pair has a history until the transfer below gives it its old one.
-  std::fill(touched_.begin(), touched_.end(), 0);
   if (hist) {
-    const std::size_t m = nl.partner.size();
-    nl.hx.assign(m, 0.0), nl.hy.assign(m, 0.0), nl.hz.assign(m, 0.0);
     if (!old.start.empty() && old.hx.size() == old.partner.size()) {
       // A new pair's history is zero; only the old entries that have one (the pairs that
       // touched at their last evaluation: about one entry in twenty) are looked up in the new
