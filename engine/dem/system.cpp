@@ -1297,19 +1297,22 @@ void System::compute_forces(PlaneForces* planes, double kick_h, bool drift_next)
     // mispredicted branch.
     const auto& runs = runs_[t];
     std::size_t n = 0;
+    auto flush_batch = [&] {
+      if (deferred)
+        flush(n, std::true_type{});
+      else
+        flush(n, std::false_type{});
+      n = 0;
+    };
     double *hx = nl.hx.data(), *hy = nl.hy.data(), *hz = nl.hz.data();
     for (std::size_t r = runs.size(); r >= 2; r -= 2) {  // backwards (see bounds_)
       for (auto k = runs[r - 1]; k > runs[r - 2];) {
         k = find_touching<kTangential>(runs[r - 2], k, owner_.data(), nl.partner.data(), xyzr, L, W,
                                        hx, hy, hz, touched_.data(), a.base, a.k, n);
-        if (n == F::kSize && deferred) flush(n, std::true_type{}), n = 0;
-        if (n == F::kSize) flush(n, std::false_type{}), n = 0;
+        if (n == F::kSize) flush_batch();
       }
     }
-    if (deferred)
-      flush(n, std::true_type{});
-    else
-      flush(n, std::false_type{});
+    flush_batch();
     max_overlap_[t] = mo;
   });
   for (int u = nt - 2; u >= 0 && np; --u) {  // in the pair loop's order (see bounds_)

@@ -86,19 +86,24 @@ TEST(DemJob, UnstableSceneIsRefusedWithTheReason) {
 namespace segscale::server {
 namespace {
 
-TEST(DemJob, ResumesFromADiskSnapshotOnTheSameTrajectory) {
-  auto s = testing::small_cell("L2");
-  s.duration_s = 0.05;
-  const std::string path = ::testing::TempDir() + "job_snapshot.bin";
-  // The reference run, snapshotting every 1000 steps; keep the first snapshot only, as if the
-  // process had died right after writing it.
-  int saved = 0;
+// The reference run on one thread, snapshotting every 1000 steps, of which it keeps the first
+// only on disk at path, as if the process had died right after writing it; saved counts them.
+Result<DemJobResult> run_keeping_first_snapshot(const DemScene& s, const std::string& path,
+                                                int& saved) {
   DemJobOptions opts;
   opts.snapshot_every_steps = 1000;
   opts.save_snapshot = [&](const dem::ShearCellState& st) {
     return saved++ == 0 ? storage::write_snapshot(path, st, "tag") : Status::ok();
   };
-  auto full = run_dem_job(s, 1, nullptr, {}, opts);
+  return run_dem_job(s, 1, nullptr, {}, opts);
+}
+
+TEST(DemJob, ResumesFromADiskSnapshotOnTheSameTrajectory) {
+  auto s = testing::small_cell("L2");
+  s.duration_s = 0.05;
+  const std::string path = ::testing::TempDir() + "job_snapshot.bin";
+  int saved = 0;
+  auto full = run_keeping_first_snapshot(s, path, saved);
   ASSERT_TRUE(full.is_ok());
   ASSERT_GE(saved, 2);
   auto state = storage::read_snapshot(path, "tag");
@@ -115,19 +120,14 @@ TEST(DemJob, ResumesFromADiskSnapshotOnTheSameTrajectory) {
 
 // A dem job's results do not depend on its thread count, bit for bit (every sum in the step
 // is added in the order one thread adds it: System::bounds_), preparation and sampling
-// included; so a snapshot taken on one thread resumes on two on the same trajectory, and a
+// included; so a snapshot taken on one thread resumes on three on the same trajectory, and a
 // campaign gives the same numbers on a laptop and on a many-core server.
 TEST(DemJob, AnyThreadCountGivesTheSameResultsAndResumesAcrossThreadCounts) {
   auto s = testing::small_cell("L2");
   s.duration_s = 0.05;
   const std::string path = ::testing::TempDir() + "job_snapshot_threads.bin";
   int saved = 0;
-  DemJobOptions opts;
-  opts.snapshot_every_steps = 1000;
-  opts.save_snapshot = [&](const dem::ShearCellState& st) {
-    return saved++ == 0 ? storage::write_snapshot(path, st, "tag") : Status::ok();
-  };
-  auto one = run_dem_job(s, 1, nullptr, {}, opts);
+  auto one = run_keeping_first_snapshot(s, path, saved);
   ASSERT_TRUE(one.is_ok()) << one.status().message();
   ASSERT_GE(saved, 2);
   auto two = run_dem_job(s, 2, nullptr, {}, {});
