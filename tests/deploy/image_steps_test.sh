@@ -38,7 +38,10 @@ done < <(readelf -d "$bin" | sed -n 's/.*NEEDED.*\[\(.*\)\]/\1/p')
 echo "ok runtime packages cover the binary's libraries"
 
 # 3. The image configures the daemon with the ENV lines of its Dockerfile only.
-port=$((20000 + $$ % 20000))
+# Below Linux's ephemeral range (32768 and up): a port there failed to bind once, taken by a
+# client socket of daemon.e2e running beside this test; apart from daemon.e2e's (20000 to
+# 25999).
+port=$((26000 + $$ % 6000))
 mapfile -t envs < <(sed -n '/^ENV /,/^[^ ]/p' "$src/deploy/Dockerfile" |
   grep -o 'SEGSCALE_[A-Z_]*=[^ \\]*')
 [ ${#envs[@]} -ge 3 ] || fail "Dockerfile sets no SEGSCALE_ variables"

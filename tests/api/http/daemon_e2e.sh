@@ -6,7 +6,10 @@
 set -uo pipefail
 bin=$1
 work=$(mktemp -d)
-port=$((20000 + RANDOM % 20000))
+# Below Linux's ephemeral range (32768 and up), whose ports the clients' sockets take, many
+# of them in TIME_WAIT after this test's requests; apart from deploy.image_steps' (26000 and
+# up), which ctest may run at the same time.
+port=$((20000 + RANDOM % 6000))
 url=http://127.0.0.1:$port
 echo "secret-token" > "$work/token"
 fails=0 passes=0
