@@ -305,6 +305,29 @@ TEST(Determinism, AnyThreadCountGivesTheBitsOfOne) {
   EXPECT_EQ(one, run(3, true));
 }
 
+// A big particle (larger than the cells are sized for) owns its pairs with lower indices too,
+// so its row reaches particles in lower ranges, whose own range's terms must then wait for
+// its spill (System::deferred_) to keep the one-thread order. The gas above has none; here six
+// spheres 2.5 times the others' radius. Switching the deferral off fails this test (checked).
+TEST(Determinism, BigParticlesAnyThreadCountGivesTheBitsOfOne) {
+  auto run = [](int threads) {
+    Particles p = gas(13, 300);
+    std::mt19937_64 rng(14);
+    std::uniform_real_distribution<double> u(0, 1);
+    for (int k = 0; k < 6; ++k)
+      p.add(u(rng) * kGasBox, u(rng) * kGasBox, 0.002 + u(rng) * 0.008, 1.5e-3, kRho, Role::kBulk,
+            1);
+    System s(p, kGasBox, kGasBox, law(12, true, 0.5), 1e-7, 9.81, true);
+    s.set_threads(threads);
+    s.initialise();
+    for (int k = 0; k < 3000; ++k) s.step();
+    return s.particles().z;
+  };
+  const auto one = run(1);
+  EXPECT_EQ(one, run(2));
+  EXPECT_EQ(one, run(3));
+}
+
 // The pair loop's distance test four entries at a time (AVX2) and one at a time (any CPU) do
 // the same operations on each entry, so they give the same bits, through contacts that form
 // and part (histories set and cleared) and the rebuilds between. On a CPU without AVX2 both
