@@ -282,17 +282,21 @@ TEST(History, ClearedWhenThePairParts) {
   EXPECT_EQ(history(*r), none);
 }
 
+// Heights after 3000 steps of a granular gas with friction on `threads` threads. in_turn: one
+// thread runs the threads' shares one after another (see System::set_threads).
+std::vector<double> gas_heights(const Particles& p, int threads, bool in_turn = false) {
+  System s(p, kGasBox, kGasBox, law(12, true, 0.5), 1e-7, 9.81, true);
+  s.set_threads(threads, in_turn);
+  s.initialise();
+  for (int k = 0; k < 3000; ++k) s.step();
+  return s.particles().z;
+}
+
 TEST(Determinism, AnyThreadCountGivesTheBitsOfOne) {
-  // in_turn: one thread runs both threads' shares, the first's own block and then the whole
-  // of the second's from its back, where two threads take ranges from each other as each
-  // gets ahead.
-  auto run = [](int threads, bool in_turn = false) {
-    System s(gas(9, 300), kGasBox, kGasBox, law(12, true, 0.5), 1e-7, 9.81, true);
-    s.set_threads(threads, in_turn);
-    s.initialise();
-    for (int k = 0; k < 3000; ++k) s.step();
-    return s.particles().z;
-  };
+  // in_turn: the first thread's own block and then the whole of the second's from its back,
+  // where two threads take ranges from each other as each gets ahead.
+  const Particles p = gas(9, 300);
+  auto run = [&](int threads, bool in_turn = false) { return gas_heights(p, threads, in_turn); };
   // Every sum is added in the order one thread adds it, whatever the split into ranges and
   // whichever thread ran which range. A granular gas amplifies a rounding difference
   // chaotically (a force summed in another order, as before the deferred particles, made a
@@ -310,22 +314,14 @@ TEST(Determinism, AnyThreadCountGivesTheBitsOfOne) {
 // its spill (System::deferred_) to keep the one-thread order. The gas above has none; here six
 // spheres 2.5 times the others' radius. Switching the deferral off fails this test (checked).
 TEST(Determinism, BigParticlesAnyThreadCountGivesTheBitsOfOne) {
-  auto run = [](int threads) {
-    Particles p = gas(13, 300);
-    std::mt19937_64 rng(14);
-    std::uniform_real_distribution<double> u(0, 1);
-    for (int k = 0; k < 6; ++k)
-      p.add(u(rng) * kGasBox, u(rng) * kGasBox, 0.002 + u(rng) * 0.008, 1.5e-3, kRho, Role::kBulk,
-            1);
-    System s(p, kGasBox, kGasBox, law(12, true, 0.5), 1e-7, 9.81, true);
-    s.set_threads(threads);
-    s.initialise();
-    for (int k = 0; k < 3000; ++k) s.step();
-    return s.particles().z;
-  };
-  const auto one = run(1);
-  EXPECT_EQ(one, run(2));
-  EXPECT_EQ(one, run(3));
+  Particles p = gas(13, 300);
+  std::mt19937_64 rng(14);
+  std::uniform_real_distribution<double> u(0, 1);
+  for (int k = 0; k < 6; ++k)
+    p.add(u(rng) * kGasBox, u(rng) * kGasBox, 0.002 + u(rng) * 0.008, 1.5e-3, kRho, Role::kBulk, 1);
+  const auto one = gas_heights(p, 1);
+  EXPECT_EQ(one, gas_heights(p, 2));
+  EXPECT_EQ(one, gas_heights(p, 3));
 }
 
 // The pair loop's distance test four entries at a time (AVX2) and one at a time (any CPU) do

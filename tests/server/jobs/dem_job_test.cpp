@@ -98,6 +98,15 @@ Result<DemJobResult> run_keeping_first_snapshot(const DemScene& s, const std::st
   return run_dem_job(s, 1, nullptr, {}, opts);
 }
 
+// The same scene continued on `threads` threads from the snapshot at path.
+Result<DemJobResult> resume_from(const DemScene& s, const std::string& path, int threads) {
+  auto state = storage::read_snapshot(path, "tag");
+  if (!state.is_ok()) return state.status();
+  DemJobOptions resume;
+  resume.resume = &state.value();
+  return run_dem_job(s, threads, nullptr, {}, resume);
+}
+
 TEST(DemJob, ResumesFromADiskSnapshotOnTheSameTrajectory) {
   auto s = testing::small_cell("L2");
   s.duration_s = 0.05;
@@ -106,12 +115,8 @@ TEST(DemJob, ResumesFromADiskSnapshotOnTheSameTrajectory) {
   auto full = run_keeping_first_snapshot(s, path, saved);
   ASSERT_TRUE(full.is_ok());
   ASSERT_GE(saved, 2);
-  auto state = storage::read_snapshot(path, "tag");
-  ASSERT_TRUE(state.is_ok()) << state.status().message();
-  DemJobOptions resume;
-  resume.resume = &state.value();
-  auto resumed = run_dem_job(s, 1, nullptr, {}, resume);
-  ASSERT_TRUE(resumed.is_ok());
+  auto resumed = resume_from(s, path, 1);
+  ASSERT_TRUE(resumed.is_ok()) << resumed.status().message();
   EXPECT_EQ(full.value().raw.intruder.back().z_m, resumed.value().raw.intruder.back().z_m);
   EXPECT_EQ(full.value().raw.samples.back().plane_fz_n,
             resumed.value().raw.samples.back().plane_fz_n);
@@ -132,11 +137,7 @@ TEST(DemJob, AnyThreadCountGivesTheSameResultsAndResumesAcrossThreadCounts) {
   ASSERT_GE(saved, 2);
   auto two = run_dem_job(s, 2, nullptr, {}, {});
   ASSERT_TRUE(two.is_ok()) << two.status().message();
-  auto state = storage::read_snapshot(path, "tag");
-  ASSERT_TRUE(state.is_ok()) << state.status().message();
-  DemJobOptions resume;
-  resume.resume = &state.value();
-  auto resumed = run_dem_job(s, 3, nullptr, {}, resume);
+  auto resumed = resume_from(s, path, 3);
   ASSERT_TRUE(resumed.is_ok()) << resumed.status().message();
   for (const auto* r : {&two.value(), &resumed.value()}) {
     ASSERT_EQ(one.value().raw.samples.size(), r->raw.samples.size());
