@@ -1,10 +1,10 @@
-// A fixed team of threads that runs one job at a time for the thread that owns it: the DEM
-// step's loops over particle ranges (the pair loop, then the body forces with the kicks and
-// drift: System::steps) each run as one job. Starting and ending a job costs about 1.4 us
+// A fixed team of threads that runs one job at a time for the thread that owns it: a DEM step
+// over the particle ranges (pairs, body forces, kicks and drift: System::steps) runs as one
+// job, a neighbour rebuild's passes as a few. Starting and ending a job costs about 1.4 us
 // here, against 3.1 to 3.3 us for an OpenMP parallel region on the same machine (2-core VM,
-// empty jobs: build/team_bench), at two jobs in a two-thread step of the paper's cell of
-// about 160 us: the workers spin for a while after a job (the next one
-// usually comes within microseconds), then sleep until woken.
+// empty jobs: build/team_bench), in a two-thread step of the paper's cell of about 100 us:
+// the workers spin for a while after a job (the next one usually comes within microseconds),
+// then sleep until woken.
 //
 // OMP_WAIT_POLICY keeps the meaning operators know from OpenMP: PASSIVE makes waiting
 // threads sleep at once (for machines shared by several jobs, where a spinning thread takes a

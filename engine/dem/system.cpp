@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <bit>
+#include <chrono>
 #include <cmath>
 #include <limits>
 #include <numbers>
@@ -14,7 +15,8 @@ namespace segscale::dem {
 namespace {
 
 // The relative motion of a pair as its contact law needs it: v_i - v_j, and ri w_i + rj w_j
-// (whose cross product with the normal is the contact points' rotational velocity).
+// (whose cross product with the normal is the contact points' rotational velocity), from the
+// particle arrays (the sub-steps) or the packed motion records (System::motion_).
 struct PairMotion {
   double dvx, dvy, dvz, ox, oy, oz;
 };
@@ -23,6 +25,10 @@ inline PairMotion pair_motion(const Particles& p, std::size_t i, std::size_t j, 
                               double rj) {
   return {p.vx[i] - p.vx[j],           p.vy[i] - p.vy[j],           p.vz[i] - p.vz[j],
           ri * p.wx[i] + rj * p.wx[j], ri * p.wy[i] + rj * p.wy[j], ri * p.wz[i] + rj * p.wz[j]};
+}
+inline PairMotion pair_motion(const double* mi, const double* mj, double ri, double rj) {
+  return {mi[0] - mj[0],           mi[1] - mj[1],           mi[2] - mj[2],
+          ri * mi[3] + rj * mj[3], ri * mi[4] + rj * mj[4], ri * mi[5] + rj * mj[5]};
 }
 
 // The normal and tangential dashpots of a pair of effective mass m_eff, kg/s.
@@ -628,6 +634,31 @@ void System::assign_layers() {
 void System::balance_ranges(bool work_known) {
   const std::size_t n = st_.p.size();
   const auto nt = std::size_t(ranges_);
+  // The work model misjudges a range's time (contacts of the sheared and the resting parts
+  // cost differently, and a shared machine's vCPUs do not run alike: one ran 40 % slower than
+  // the other for whole runs here), so each share moves halfway towards what the range's
+  // measured speed since the last balance would have needed for equal times. The split
+  // changes no result (see bounds_), only how long the threads wait for each other.
+  if (share_.size() != nt) {
+    share_.assign(nt, 1.0 / double(nt));
+    range_s_.assign(nt, {});
+  }
+  bool timed = nt > 1;
+  for (const auto& r : range_s_) timed = timed && r.s > 0;
+  if (timed) {
+    std::vector<double> speed(nt);
+    double total = 0;
+    for (std::size_t t = 0; t < nt; ++t) total += speed[t] = share_[t] / range_s_[t].s;
+    // Each share at least a tenth of an even one: a thread descheduled for a while (a shared
+    // machine) must not starve its range for good.
+    double sum = 0;
+    for (std::size_t t = 0; t < nt; ++t) {
+      share_[t] = std::max(0.5 * share_[t] + 0.5 * speed[t] / total, 0.1 / double(nt));
+      sum += share_[t];
+    }
+    for (auto& f : share_) f /= sum;
+  }
+  for (auto& r : range_s_) r.s = 0;
   bounds_.assign(nt + 1, n);
   bounds_[0] = 0;
   const auto& nl = st_.list;
@@ -659,24 +690,15 @@ void System::balance_ranges(bool work_known) {
     }
     for (std::size_t i = 0; i < n; ++i) work[i + 1] += work[i];  // in index order
     std::size_t i = 0;
-    // Within each thread's block of R ranges the shares fall as R, R-1, ..., 1 in the order
-    // the thread runs them (see run_ranges: an odd thread runs its block from the back), and
-    // a thread that gets ahead steals from the end the owner reaches last, so the last ranges
-    // anyone waits for are the smallest. Paper L2 cell, two threads, medians of 10
-    // interleaved rounds of dem_bench: threads idle 10.5 % of the loops' time with equal
-    // shares, 8.3 % with these (Team::stats), and 3.6 % more particle-steps per second.
-    const std::size_t R = nt / std::size_t(threads_);
+    double frac = 0;
     for (std::size_t t = 1; t < nt; ++t) {
-      const std::size_t q = t / R, r = t % R;  // block, and the ranges of it before t
-      const double in_block = q % 2 ? double(r * (r + 1)) : double(r * (2 * R - r + 1));
-      const double frac = (double(q) + in_block / double(R * (R + 1))) / double(threads_);
+      frac += share_[t - 1];
       const double target = work[n] * frac;
       while (i < n && work[i] < target) ++i;
       bounds_[t] = i;
     }
   }
-  spill_.resize(nt * nt), plane_rec_.resize(nt), lid_idx_.resize(nt);
-  defer_.resize(nt), lid_vals_.resize(nt);
+  plane_rec_.resize(nt), lid_idx_.resize(nt), lid_vals_.resize(nt);
   batch_.resize(nt), batch_idx_.resize(nt);
   index_ranges(work_known);
   layer_sum_.resize(nt), layer_dev_.resize(nt), layer_span_.resize(nt);
@@ -687,7 +709,6 @@ void System::index_ranges(bool entries_known) {
   const auto& p = st_.p;
   const std::size_t n = p.size();
   const std::size_t nt = bounds_.size() - 1;
-  deferred_.clear();
   free_.resize(n);
   for (std::size_t i = 0; i < n; ++i) {
     const bool fast = !fast_slot_.empty() && fast_slot_[i] >= 0;
@@ -702,10 +723,11 @@ void System::index_ranges(bool entries_known) {
   runs_.assign(nt, {});
   if (nl.start.size() != n + 1) {  // no list yet
     owner_.clear();
+    clear_ghosts(nt);
     return;
   }
   if (!entries_known) {
-    owner_.resize(nl.partner.size());
+    owner_.resize(nl.partner.size()), row_lo_.resize(n), row_hi_.resize(n);
     touched_.resize(nl.partner.size());
     const bool hist = nl.hx.size() == nl.partner.size();
     run_equal_parts(n, kWorkParts, [&](int, std::size_t b, std::size_t e) {
@@ -724,25 +746,48 @@ void System::index_ranges(bool entries_known) {
     }
     r.push_back(nl.start[bounds_[t + 1]]);
   }
-  // Each range's particles that a higher range's rows reach (any entry, touching or not): a
-  // big particle's (the search's rank 1: larger than the cells are sized for) pairs with
-  // lower indices, in the ranges below its own.
+  // Each range's ghosts (see ghosts_): the entries of the other ranges' rows whose partner is
+  // its own (any entry, touching or not), by entry, with their histories as they are now. Only
+  // the rows whose partners span some of the range's particles (row_lo_, row_hi_) are read:
+  // those near its lower boundary, and big particles'.
+  clear_ghosts(nt);
   if (nt == 1) return;
-  deferred_.assign(n, 0);
-  for (std::size_t t = 1; t < nt; ++t) {
-    for (std::size_t i = bounds_[t]; i < bounds_[t + 1]; ++i) {
-      if (p.radius[i] <= st_.r_cell_m || (!fast_slot_.empty() && fast_slot_[i] >= 0)) continue;
-      for (auto k = nl.start[i]; k < nl.start[i + 1]; ++k) {
-        const auto j = std::size_t(nl.partner[std::size_t(k)]);
-        if (j < bounds_[t]) deferred_[j] = 1;
+  const bool hist = nl.hx.size() == nl.partner.size();
+  for_ranges([&](int t, std::size_t b, std::size_t e) {
+    auto& g = ghosts_[std::size_t(t)];
+    for (std::size_t i = 0; i < n; ++i) {
+      if (i == b && b < e) {  // its own rows
+        i = e - 1;
+        continue;
+      }
+      if (std::size_t(row_hi_[i] + 1) <= b || std::size_t(row_lo_[i]) >= e) continue;
+      if (!fast_slot_.empty() && fast_slot_[i] >= 0) continue;  // its sub-steps' pairs
+      for (auto k = std::size_t(nl.start[i]); k < std::size_t(nl.start[i + 1]); ++k) {
+        const auto j = std::size_t(nl.partner[k]);
+        if (j - b >= e - b) continue;
+        g.below += i < b;
+        g.owner.push_back(std::int32_t(i)), g.partner.push_back(std::int32_t(j));
+        g.touched.push_back(touched_[k]);
+        if (hist) g.hx.push_back(nl.hx[k]), g.hy.push_back(nl.hy[k]), g.hz.push_back(nl.hz[k]);
       }
     }
+  });
+}
+
+void System::clear_ghosts(std::size_t nt) {
+  ghosts_.resize(nt);
+  for (auto& g : ghosts_) {  // capacity kept: no allocation at a rebuild of the same size
+    for (auto* v : {&g.owner, &g.partner}) v->clear();
+    for (auto* v : {&g.hx, &g.hy, &g.hz}) v->clear();
+    g.touched.clear();
+    g.below = 0;
   }
 }
 
 void System::set_threads(int n, bool in_turn) {
   threads_ = n < 1 ? 1 : n;
-  ranges_ = threads_ == 1 ? 1 : kRangesPerThread * threads_;
+  ranges_ = threads_;
+  share_.clear();
   claims_ = std::make_unique<std::atomic<std::uint64_t>[]>(std::size_t(threads_));
   team_.reset();  // its workers first, then the new team's
   team_ = std::make_unique<core::Team>(threads_, in_turn);
@@ -959,8 +1004,8 @@ void System::rebuild() {
   nl.start.assign(n + 1, 0);
   const bool hist = law_.has_tangential();
   // The search runs over equal particle counts (its result, the list, is the same for any
-  // split), taken by work stealing like the step's loops.
-  const int nparts = ranges_;
+  // split), taken by work stealing (run_ranges).
+  const int nparts = threads_ == 1 ? 1 : 4 * threads_;
   auto& parts = search_parts_;  // kept between rebuilds: no regrowth of each part's list
   parts.resize(std::size_t(nparts));
   std::vector<double>& work = work_;  // per particle, for balance_ranges
@@ -1127,7 +1172,7 @@ void System::rebuild() {
   nl.start[n] = std::int32_t(total);
   // The pair loop's per-entry arrays (index_ranges' work, done here on the threads while the
   // list is in cache): each entry's row, and whether it has a history (below).
-  owner_.resize(total), touched_.resize(total);
+  owner_.resize(total), touched_.resize(total), row_lo_.resize(n), row_hi_.resize(n);
   if (hist) {
     nl.hx.resize(total), nl.hy.resize(total), nl.hz.resize(total);
   } else {
@@ -1198,7 +1243,6 @@ void System::compute_forces(PlaneForces* planes, double kick_h, bool drift_next)
   const double L = length_m_, W = width_m_;
   const std::size_t np = planes ? planes->fz_n.size() : 0;
   max_overlap_.assign(nt, 0.0);
-  const std::uint8_t* deferred = deferred_.size() == p.size() ? deferred_.data() : nullptr;
   if (planes) {
     std::fill(planes->fx_n.begin(), planes->fx_n.end(), 0.0);
     std::fill(planes->fz_n.begin(), planes->fz_n.end(), 0.0);
@@ -1210,18 +1254,27 @@ void System::compute_forces(PlaneForces* planes, double kick_h, bool drift_next)
   // but are repacked all the same (a few) so that the copy never goes stale.
   if (!packed_) pack_positions();
   for (const auto i : fast_) pack(std::size_t(i));
-  const double* xyzr = xyzr_;
-  // Half list: the pair (i, j) adds to j as well. Each range adds straight into the particles
-  // it owns, which it zeroes first (no other range writes them directly), and spills the
-  // rest: with particles ordered by cell and a pair owned by its lower index, those are the
-  // pairs reaching across the range's upper boundary, plus a big particle's.
+  // The pair loop reads the other ranges' particles from the packed copies (xyzr_, motion_)
+  // alone, while their owners kick and drift them in the same job: on more than one thread the
+  // drift packs into the other copy, which becomes the current one after the job.
+  const double* xyzr = xyzr_[cur_];
+  const double* mot = threads_ > 1 ? motion_[cur_] : nullptr;
+  const int next = threads_ > 1 ? cur_ ^ 1 : cur_;
+  auto& lid = st_.lid;
+  const double plane_top = lid.ref_z_m + lid.plane_offset_m;
+  const double drag = st_.drag_tau_s > 0 ? 1.0 / st_.drag_tau_s : 0.0;
+  const BodyForces bf{gravity_,      drag,        kn,        gn,         pem,
+                      bottom_plane_, lid.enabled, plane_top, lid.vz_mps, kick_h};
+  // One job per range, with no hand-off inside: a range writes only its own particles. It
+  // runs its own rows (the half list: a pair adds to both particles where both are its own)
+  // and its ghosts (ghosts_: the other ranges' entries that reach its particles, which it
+  // evaluates again for its side alone), then the body forces, the closing half kick and, with
+  // drift_next, the next step's opening kick and drift. See ghosts_ for why the sums are those
+  // of one thread.
   for_ranges([&](int t, std::size_t b, std::size_t e) {
+    const auto t0 = std::chrono::steady_clock::now();
     for (auto* v : {&p.fx, &p.fy, &p.fz, &p.tx, &p.ty, &p.tz})
       std::fill(v->begin() + b, v->begin() + e, 0.0);
-    std::vector<Spill>* spill = &spill_[std::size_t(t) * std::size_t(nt)];  // by owner range
-    for (int u = 0; u < nt; ++u) spill[u].clear();
-    auto& defer = defer_[t];
-    defer.clear();
     double *fx = p.fx.data(), *fy = p.fy.data(), *fz = p.fz.data();
     double *tx = p.tx.data(), *ty = p.ty.data(), *tz = p.tz.data();
     auto& plane_rec = plane_rec_[t];
@@ -1234,121 +1287,105 @@ void System::compute_forces(PlaneForces* planes, double kick_h, bool drift_next)
     // the sums, and so every result, are bit for bit those of a loop that does it all per pair).
     using F = ContactBatch;
     const ContactBatch a(batch_[t], batch_idx_[t]);
-    // kDefer (a std::bool_constant): whether any particle is deferred (see bounds_), a
-    // compile-time choice so that one range, which defers none, pays no test per contact.
-    auto flush = [&](std::size_t n, auto kDefer) {
-      for (std::size_t q = 0; q < n; ++q) {
+    // A touching pair's inputs into the batch, at q.
+    auto gather = [&](std::size_t q, double ri, double rj, double ims, const PairMotion& m,
+                      const double* hx, const double* hy, const double* hz) {
+      a[F::kRi][q] = ri, a[F::kRj][q] = rj, a[F::kImSum][q] = ims;
+      a[F::kDvx][q] = m.dvx, a[F::kDvy][q] = m.dvy, a[F::kDvz][q] = m.dvz;
+      a[F::kOx][q] = m.ox, a[F::kOy][q] = m.oy, a[F::kOz][q] = m.oz;
+      if constexpr (kTangential) {
         const auto k = a.k[q];
-        const auto i = std::size_t(a.i[q]), j = std::size_t(a.j[q]);
-        const double ri = p.radius[i], rj = p.radius[j];
-        const PairMotion m = pair_motion(p, i, j, ri, rj);
-        a[F::kRi][q] = ri, a[F::kRj][q] = rj, a[F::kImSum][q] = p.inv_mass[i] + p.inv_mass[j];
-        a[F::kDvx][q] = m.dvx, a[F::kDvy][q] = m.dvy, a[F::kDvz][q] = m.dvz;
-        a[F::kOx][q] = m.ox, a[F::kOy][q] = m.oy, a[F::kOz][q] = m.oz;
-        if constexpr (kTangential)
-          a[F::kHx][q] = nl.hx[k], a[F::kHy][q] = nl.hy[k], a[F::kHz][q] = nl.hz[k];
+        a[F::kHx][q] = hx[k], a[F::kHy][q] = hy[k], a[F::kHz][q] = hz[k];
+      }
+    };
+    // kGhost (a std::bool_constant): the batch holds ghosts, whose partner j alone is this
+    // range's, and whose histories are the range's copies (h: the arrays a.k indexes).
+    auto flush = [&](std::size_t n, double* hx, double* hy, double* hz, auto kGhost) {
+      // The motion from the packed records on more than one thread (see xyzr_), else from
+      // the particle arrays: one loop each, the test outside them.
+      if (mot) {
+        for (std::size_t q = 0; q < n; ++q) {
+          const double* mi = mot + 8 * std::size_t(a.i[q]);
+          const double* mj = mot + 8 * std::size_t(a.j[q]);
+          gather(q, mi[6], mj[6], mi[7] + mj[7], pair_motion(mi, mj, mi[6], mj[6]), hx, hy, hz);
+        }
+      } else {
+        for (std::size_t q = 0; q < n; ++q) {
+          const auto i = std::size_t(a.i[q]), j = std::size_t(a.j[q]);
+          const double ri = p.radius[i], rj = p.radius[j];
+          gather(q, ri, rj, p.inv_mass[i] + p.inv_mass[j], pair_motion(p, i, j, ri, rj), hx, hy,
+                 hz);
+        }
       }
       if (pem)
         batch_contacts<kTangential, true>(a.base, n, law_, dt);
       else
         batch_contacts<kTangential, false>(a.base, n, law_, dt);
       for (std::size_t q = 0; q < n; ++q) {
-        const auto k = a.k[q];
         const auto i = std::size_t(a.i[q]), j = std::size_t(a.j[q]);
         const double ri = a[F::kRi][q], rj = a[F::kRj][q];
         const double fxi = a[F::kFx][q], fyi = a[F::kFy][q], fzi = a[F::kFz][q];
         const double cx = a[F::kCx][q], cy = a[F::kCy][q], cz = a[F::kCz][q];
-        mo = std::max(mo, a[F::kOverlap][q]);
         if constexpr (kTangential) {
-          nl.hx[k] = a[F::kHx][q], nl.hy[k] = a[F::kHy][q], nl.hz[k] = a[F::kHz][q];
+          const auto k = a.k[q];
+          hx[k] = a[F::kHx][q], hy[k] = a[F::kHy][q], hz[k] = a[F::kHz][q];
         }
-        // Torques only with friction (c is not computed without; a recorded +0 changes no
-        // sum: none starts at -0).
-        const double ci = kTangential ? ri : 0.0, cj = kTangential ? rj : 0.0;
-        const double tcx = kTangential ? cx : 0.0, tcy = kTangential ? cy : 0.0,
-                     tcz = kTangential ? cz : 0.0;
-        if (kDefer && deferred[i]) [[unlikely]] {
-          defer.push_back({std::int32_t(i), {fxi, fyi, fzi, ci * tcx, ci * tcy, ci * tcz}});
-        } else {
+        if constexpr (!kGhost) {
+          mo = std::max(mo, a[F::kOverlap][q]);
           if constexpr (kTangential) tx[i] += ri * cx, ty[i] += ri * cy, tz[i] += ri * cz;
           fx[i] += fxi, fy[i] += fyi, fz[i] += fzi;
+          const double zi = xyzr[4 * i + 2], zj = xyzr[4 * j + 2];
+          if (np && t == nt - 1) {
+            add_to_planes(*planes, planes->fx_n.data(), planes->fz_n.data(), zi, zj, fxi, fzi);
+          } else if (np) {
+            plane_rec.push_back({zi, zj, fxi, fzi});
+          }
         }
-        if (kDefer && j - b < own && deferred[j]) [[unlikely]] {
-          defer.push_back({std::int32_t(j), {-fxi, -fyi, -fzi, cj * tcx, cj * tcy, cj * tcz}});
-        } else if (j - b < own) {
+        if (kGhost || j - b < own) {  // else j's range adds it, as its ghost
           fx[j] -= fxi, fy[j] -= fyi, fz[j] -= fzi;
           if constexpr (kTangential) tx[j] += rj * cx, ty[j] += rj * cy, tz[j] += rj * cz;
-        } else {
-          // Sorted by owner here, so that an owner reads only its own spills (scanning every
-          // range's for its particles cost each range O(ranges x spills)).
-          const auto u =
-              std::upper_bound(bounds_.begin() + 1, bounds_.end(), j) - bounds_.begin() - 1;
-          spill[u].push_back({std::int32_t(j), {-fxi, -fyi, -fzi, rj * cx, rj * cy, rj * cz}});
-        }
-        if (np && t == nt - 1) {
-          add_to_planes(*planes, planes->fx_n.data(), planes->fz_n.data(), p.z[i], p.z[j], fxi,
-                        fzi);
-        } else if (np) {
-          plane_rec.push_back({p.z[i], p.z[j], fxi, fzi});
         }
       }
     };
     // Entry by entry, not row by row: rows are a few entries long, and the end of each was a
-    // mispredicted branch.
-    const auto& runs = runs_[t];
+    // mispredicted branch. Each run [k0, k1) goes backwards (see ghosts_).
     std::size_t n = 0;
-    auto flush_batch = [&] {
-      if (deferred)
-        flush(n, std::true_type{});
-      else
-        flush(n, std::false_type{});
-      n = 0;
-    };
-    double *hx = nl.hx.data(), *hy = nl.hy.data(), *hz = nl.hz.data();
-    for (std::size_t r = runs.size(); r >= 2; r -= 2) {  // backwards (see bounds_)
-      for (auto k = runs[r - 1]; k > runs[r - 2];) {
-        k = find_touching<kTangential>(runs[r - 2], k, owner_.data(), nl.partner.data(), xyzr, L, W,
-                                       hx, hy, hz, touched_.data(), a.base, a.k, n);
-        if (n == F::kSize) flush_batch();
+    auto run = [&](std::int32_t k0, std::int32_t k1, const std::int32_t* owner,
+                   const std::int32_t* partner, double* hx, double* hy, double* hz,
+                   std::uint8_t* touched, auto kGhost) {
+      for (auto k = k1; k > k0;) {
+        k = find_touching<kTangential>(k0, k, owner, partner, xyzr, L, W, hx, hy, hz, touched,
+                                       a.base, a.k, n);
+        if (n == F::kSize) flush(n, hx, hy, hz, kGhost), n = 0;
       }
+      flush(n, hx, hy, hz, kGhost), n = 0;
+    };
+    auto& g = ghosts_[std::size_t(t)];
+    const auto ng = std::int32_t(g.owner.size());
+    auto ghosts = [&](std::int32_t k0, std::int32_t k1) {
+      if (k0 < k1)
+        run(k0, k1, g.owner.data(), g.partner.data(), g.hx.data(), g.hy.data(), g.hz.data(),
+            g.touched.data(), std::true_type{});
+    };
+    ghosts(g.below, ng);  // the higher ranges' (big particles' rows)
+    const auto& runs = runs_[t];
+    for (std::size_t r = runs.size(); r >= 2; r -= 2) {
+      run(runs[r - 2], runs[r - 1], owner_.data(), nl.partner.data(), nl.hx.data(), nl.hy.data(),
+          nl.hz.data(), touched_.data(), std::false_type{});
     }
-    flush_batch();
+    ghosts(0, g.below);  // the lower ranges'
     max_overlap_[t] = mo;
-  });
-  for (int u = nt - 2; u >= 0 && np; --u) {  // in the pair loop's order (see bounds_)
-    for (const auto& c : plane_rec_[std::size_t(u)])
-      add_to_planes(*planes, planes->fx_n.data(), planes->fz_n.data(), c[0], c[1], c[2], c[3]);
-  }
-  stats_.max_overlap_frac = *std::max_element(max_overlap_.begin(), max_overlap_.end());
+    for (const Spill& sp : fast_spill_) {  // the sub-stepped particles' pairs, over the step
+      const std::size_t j = std::size_t(sp.j);
+      if (j - b >= e - b) continue;
+      p.fx[j] += sp.f[0], p.fy[j] += sp.f[1], p.fz[j] += sp.f[2];
+      p.tx[j] += sp.f[3], p.ty[j] += sp.f[4], p.tz[j] += sp.f[5];
+    }
 
-  // The spilled forces, added by their owners (in the pair loop's order); then body forces,
-  // preparation drag and the flat backing planes (frictionless: they only keep grains from
-  // slipping through the gaps of the wall-particle layers).
-  auto& lid = st_.lid;
-  const double plane_top = lid.ref_z_m + lid.plane_offset_m;
-  const double drag = st_.drag_tau_s > 0 ? 1.0 / st_.drag_tau_s : 0.0;
-  const BodyForces bf{gravity_,      drag,        kn,        gn,         pem,
-                      bottom_plane_, lid.enabled, plane_top, lid.vz_mps, kick_h};
-  for_ranges([&](int t, std::size_t b, std::size_t e) {
-    auto apply = [&](const std::vector<Spill>& spills) {
-      for (const Spill& sp : spills) {
-        const std::size_t j = std::size_t(sp.j);
-        if (j - b >= e - b) continue;
-        p.fx[j] += sp.f[0], p.fy[j] += sp.f[1], p.fz[j] += sp.f[2];
-        p.tx[j] += sp.f[3], p.ty[j] += sp.f[4], p.tz[j] += sp.f[5];
-      }
-    };
-    // In the pair loop's order, the list backwards (see bounds_): the higher ranges' spills
-    // (only deferred particles have any), the deferred particles' own terms, the lower ranges'
-    // spills.
-    for (int u = nt - 1; u > t; --u)
-      apply(spill_[std::size_t(u) * std::size_t(nt) + std::size_t(t)]);
-    apply(defer_[std::size_t(t)]);
-    for (int u = t - 1; u >= 0; --u)
-      apply(spill_[std::size_t(u) * std::size_t(nt) + std::size_t(t)]);
-    apply(fast_spill_);  // the sub-stepped particles' pairs, averaged over the step
-    // The lid's force: its particles' contact forces and the grains' pushes on its plane,
-    // added in index order.
+    // Body forces, preparation drag and the flat backing planes (frictionless: they only
+    // keep grains from slipping through the gaps of the wall-particle layers), and the lid's
+    // force: its particles' contact forces and the grains' pushes on its plane, added in index
+    // order.
     auto& lid_vals = lid_vals_[std::size_t(t)];
     lid_vals.clear();
     std::array<double, kBlock> lid_f;
@@ -1368,8 +1405,16 @@ void System::compute_forces(PlaneForces* planes, double kick_h, bool drift_next)
         if (lid_f[i] != 0) lid_vals.push_back(lid_f[i]);  // a zero would not change the sum
       }
     }
-    if (drift_next) drift_range(t, b, e);  // the next step's, in this job: one hand-off less
+    if (drift_next) drift_range(t, b, e, next);  // the next step's, in this job
+    range_s_[std::size_t(t)].s +=
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   });
+  for (int u = nt - 2; u >= 0 && np; --u) {  // in the pair loop's order (see ghosts_)
+    for (const auto& c : plane_rec_[std::size_t(u)])
+      add_to_planes(*planes, planes->fx_n.data(), planes->fz_n.data(), c[0], c[1], c[2], c[3]);
+  }
+  if (drift_next) cur_ = next;
+  stats_.max_overlap_frac = *std::max_element(max_overlap_.begin(), max_overlap_.end());
   lid.fz_n = 0;
   for (const auto& v : lid_vals_) {  // in range order: index order
     for (const double f : v) lid.fz_n += f;
@@ -1379,15 +1424,17 @@ void System::compute_forces(PlaneForces* planes, double kick_h, bool drift_next)
 void System::pack_positions() {
   const auto& p = st_.p;
   const std::size_t n = p.size();
-  if (xyzr_buf_.size() != 4 * n + 4) {
-    xyzr_buf_.assign(4 * n + 4, 0.0);
-    // 32-byte aligned: a particle's four values never straddle two cache lines.
-    xyzr_ = reinterpret_cast<double*>((reinterpret_cast<std::uintptr_t>(xyzr_buf_.data()) + 31) &
-                                      ~std::uintptr_t(31));
+  if (xyzr_buf_.size() != 8 * n + 4) {
+    // xyzr 32-byte aligned, so that a particle's four values never straddle two cache lines;
+    // motion_ 64-byte aligned: one line a particle.
+    xyzr_buf_.assign(8 * n + 4, 0.0), motion_buf_.assign(16 * n + 8, 0.0);
+    xyzr_[0] = reinterpret_cast<double*>((reinterpret_cast<std::uintptr_t>(xyzr_buf_.data()) + 31) &
+                                         ~std::uintptr_t(31));
+    motion_[0] = reinterpret_cast<double*>(
+        (reinterpret_cast<std::uintptr_t>(motion_buf_.data()) + 63) & ~std::uintptr_t(63));
+    xyzr_[1] = xyzr_[0] + 4 * n, motion_[1] = motion_[0] + 8 * n;
   }
-  run_equal_parts(n, kWorkParts, [&](int, std::size_t b, std::size_t e) {
-    for (std::size_t i = b; i < e; ++i) pack(i);
-  });
+  run_equal_parts(n, kWorkParts, [&](int, std::size_t b, std::size_t e) { pack(b, e, cur_); });
   packed_ = true;
 }
 
@@ -1416,7 +1463,7 @@ void System::open_lid() {
   lid.ref_z_m += dt_s_ * lid.vz_mps;
 }
 
-void System::drift_range(int t, std::size_t b, std::size_t e) {
+void System::drift_range(int t, std::size_t b, std::size_t e, int buf) {
   auto& p = st_.p;
   const double h = 0.5 * dt_s_, dt = dt_s_;
   const double L = length_m_, W = width_m_;
@@ -1438,7 +1485,7 @@ void System::drift_range(int t, std::size_t b, std::size_t e) {
                &p.fz[c], &p.tx[c], &p.ty[c], &p.tz[c], &p.vx[c], &p.vy[c], &p.vz[c], &p.wx[c],
                &p.wy[c], &p.wz[c], &p.x[c], &p.y[c], &p.z[c]);
     if (packed_) {
-      for (std::size_t i = c; i < ce; ++i) pack(i);  // while the block is in L1
+      pack(c, ce, buf);  // while the block is in L1
     }
     std::array<double, kBlock> ux, d2;
     displacements(ce - c, L, W, &p.x[c], &p.y[c], &p.z[c], &st_.ref_x[c], &st_.ref_y[c],
@@ -1509,7 +1556,7 @@ bool System::advance(PlaneForces* planes, bool drifted, bool drift_next) {
     // move later, in advance_fast(), which needs the others' largest speed.
     vmax_part_.assign(std::size_t(ranges_), 0.0);
     for_ranges([&](int t, std::size_t b, std::size_t e) {
-      drift_range(t, b, e);
+      drift_range(t, b, e, cur_);
       drift_lid(t);
     });
   }

@@ -15,9 +15,11 @@
 // bounds_), every other reduction is exact or a maximum.
 #pragma once
 
+#include <algorithm>
 #include <array>
 #include <atomic>
 #include <cstdint>
+#include <limits>
 #include <memory>
 #include <vector>
 
@@ -177,7 +179,7 @@ class System {
   // The opening kick and drift of range t's free particles, [b, e), with the rebuild test's
   // measurements (layer_sum_, layer_dev_, vmax_part_); drift_lid(t) moves its lid particles
   // with the lid and measures them, which needs the lid's force summed over every range.
-  void drift_range(int t, std::size_t b, std::size_t e);
+  void drift_range(int t, std::size_t b, std::size_t e, int buf);  // packs into copy buf
   void drift_lid(int t);
   void rebuild();
   bool needs_rebuild();
@@ -195,12 +197,19 @@ class System {
   // entries_known.
   void index_ranges(bool entries_known = false);
   // owner_ of the list entries of particles [b, e), whose last row ends at entry `end` (the
-  // rebuild fills them while start[e] may not be final yet).
+  // rebuild fills them while start[e] may not be final yet), and those rows' lowest and
+  // highest partner (row_lo_, row_hi_; INT32_MAX and -1 for an empty row).
   void fill_owners(std::size_t b, std::size_t e, std::int32_t end) {
-    const auto& start = st_.list.start;
+    const auto& nl = st_.list;
     for (std::size_t i = b; i < e; ++i) {
-      const std::int32_t hi = i + 1 < e ? start[i + 1] : end;
-      for (auto k = start[i]; k < hi; ++k) owner_[std::size_t(k)] = std::int32_t(i);
+      const std::int32_t hi = i + 1 < e ? nl.start[i + 1] : end;
+      std::int32_t lo_j = std::numeric_limits<std::int32_t>::max(), hi_j = -1;
+      for (auto k = nl.start[i]; k < hi; ++k) {
+        owner_[std::size_t(k)] = std::int32_t(i);
+        lo_j = std::min(lo_j, nl.partner[std::size_t(k)]);
+        hi_j = std::max(hi_j, nl.partner[std::size_t(k)]);
+      }
+      row_lo_[i] = lo_j, row_hi_[i] = hi_j;
     }
   }
   // Only a pair that touched at its last evaluation has a history (to clear when it parts).
@@ -215,14 +224,33 @@ class System {
   void compute_forces(PlaneForces* planes, double kick_h, bool drift_next = false);
   // xyzr_: each particle's x, y, z and radius side by side, so that the pair loop's distance
   // test loads a particle in one instruction from one line (it read four arrays: 7 % faster on
-  // one thread, paper L2). pack_positions() fills it all and sets packed_; pack(i) keeps
-  // particle i current once moved.
+  // one thread, paper L2); motion_: its vx, vy, vz, wx, wy, wz, radius and inverse mass, one
+  // line for the contact law's gather (it read eight arrays). Two copies of each on more than
+  // one thread (cur_ the current one; see compute_forces). pack_positions() fills the current
+  // copies and sets packed_; pack(i, buf) keeps particle i current once moved.
   void pack_positions();
-  void pack(std::size_t i) {
+  template <bool kMotion>
+  void pack(std::size_t i, int buf) {
     const auto& p = st_.p;
-    double* q = xyzr_ + 4 * i;
+    double* q = xyzr_[buf] + 4 * i;
     q[0] = p.x[i], q[1] = p.y[i], q[2] = p.z[i], q[3] = p.radius[i];
+    if constexpr (kMotion) {
+      double* m = motion_[buf] + 8 * i;
+      m[0] = p.vx[i], m[1] = p.vy[i], m[2] = p.vz[i], m[3] = p.wx[i], m[4] = p.wy[i];
+      m[5] = p.wz[i], m[6] = p.radius[i], m[7] = p.inv_mass[i];
+    }
   }
+  // Particles [b, e) into copy buf; motion_ only on more than one thread (one thread's pair
+  // loop reads the particle arrays: it runs before the kicks). The test is outside the loop:
+  // inside it, two threads ran 3.5 % slower (16 paired rounds, paper L2).
+  void pack(std::size_t b, std::size_t e, int buf) {
+    if (threads_ > 1) {
+      for (std::size_t i = b; i < e; ++i) pack<true>(i, buf);
+    } else {
+      for (std::size_t i = b; i < e; ++i) pack<false>(i, buf);
+    }
+  }
+  void pack(std::size_t i) { pack(i, i + 1, cur_); }
   void find_fast();
   void save_fast();
   void restore_fast();
@@ -232,8 +260,9 @@ class System {
   void aggregate_fast();
   void finish_fast(PlaneForces* planes);
   bool fast_pairs_close(const std::vector<double>& md) const;
-  // Runs f(range, begin, end) over the balanced particle ranges (bounds_) on threads_ threads
-  // (work stealing: see claims_).
+  // Runs f(range, begin, end) over the balanced particle ranges (bounds_) on threads_ threads,
+  // range t on member threads - 1 - t (a member takes another's only if that one has not
+  // started it: see claims_).
   template <class F>
   void for_ranges(F&& f);
   // The same over nr ranges [begin(t), begin(t+1)), t < nr (for work whose result does not
@@ -257,52 +286,63 @@ class System {
   double gravity_;
   bool bottom_plane_;
   int threads_ = 1;
-  // Particle ranges: one on one thread, kRangesPerThread per thread on more (results do not
-  // depend on the count: see bounds_). Tried on the paper L2 cell, two threads, paired rounds:
-  // 2, 3 and 6 per thread gave 1.008, 0.978 and 0.976 of 4.
-  static constexpr int kRangesPerThread = 4;
-  int ranges_ = 1;
-  // Work stealing over the ranges: thread m owns a contiguous block of them, q = threads - 1 -
-  // m (see run_ranges), and runs it from the front (even q) or the back (odd q), then takes
-  // what is left of the others' from the end their owners reach last. The vCPUs of a shared
-  // machine do not run alike (one ran 40 % slower than the other for whole runs here), which
-  // no static split can follow; stealing whole ranges keeps each thread on its own particles
-  // (and caches) otherwise. One word per block: its next range (low half) and end (high half).
+  int ranges_ = 1;  // particle ranges (bounds_): one per thread
+  // Work stealing over the parts of a pass (run_ranges): thread m owns a contiguous block of
+  // them, q = threads - 1 - m, and runs it from the front (even q) or the back (odd q), then
+  // takes what is left of the others' from the end their owners reach last, which keeps each
+  // thread on its own particles (and caches) otherwise. The step's ranges are one part per
+  // block: their split follows the threads' speeds instead (balance_ranges). One word per
+  // block: its next part (low half) and end (high half).
   std::unique_ptr<std::atomic<std::uint64_t>[]> claims_;
   std::unique_ptr<core::Team> team_ = std::make_unique<core::Team>(1);  // threads_ members
   bool reorder_ = false;
   ForceStats stats_;
   bool diverged_ = false;
-  // Range t is particles [bounds_[t], bounds_[t+1]), split so that each range holds about
-  // the same number of list entries plus particles (the pair loop's and the integration's
-  // work), recomputed at each rebuild. A pair loop range adds forces straight into the
-  // particles it owns and spills those on other ranges' particles (the pairs across a range
-  // boundary: a few per cent) into spill_[t * ranges + u] for the owner u of its particle.
-  // Every sum is kept in the order one thread adds it, so that results do not depend on the
-  // split, and so not on the thread count (bit for bit). The pair loop runs the list
-  // backwards, from its last entry to its first: an ordinary particle's terms then come from
-  // its own row, then from the rows of lower indices that list it, so its own range's terms
-  // (added straight away) all come before the lower ranges' spills (added in the second
-  // pass, from the nearest range down). Only a big particle's row also lists lower indices:
-  // a particle in a lower range that such a row reaches (deferred_) gets that spill first,
-  // so its own range records its terms (defer_) and adds them after the higher ranges'
-  // spills. (Run forwards, every particle that a lower range's rows reach, about a layer
-  // above each boundary, would have to wait so.)
+  // Range t is particles [bounds_[t], bounds_[t+1]), one range per thread, split so that the
+  // ranges take the same time (balance_ranges: the work model, corrected by each range's
+  // measured time), recomputed at each rebuild. A range writes its own particles alone: it
+  // adds its own rows' pairs (a pair is listed in the row of its lower index, bar big and
+  // sub-stepped particles' pairs) into both particles where both are its own, and evaluates
+  // the pairs of other ranges' rows that reach its particles a second time, as ghosts, for its
+  // own side. Every sum is kept in the order one thread adds it, so that results do not depend
+  // on the split, and so not on the thread count (bit for bit): one thread runs the list
+  // backwards, from its last entry to its first, so a particle's terms come in the order of
+  // the entries that list it, descending; a range runs its ghosts from higher ranges' rows (a
+  // big particle's), its own rows, then its ghosts from lower ranges' rows, each backwards.
+  // Against four ranges a thread, whose pairs across a boundary were spilled for their owner to
+  // add in a second job: two threads 5.3 % faster (paper L2, 16 paired rounds, 14 won), one
+  // thread unchanged (1.001, 12 rounds); see the README's tenth round.
   std::vector<std::size_t> bounds_;
+  // A force and torque for particle j: a sub-stepped particle's terms on a partner.
   struct Spill {
     std::int32_t j;
     double f[6];  // fx, fy, fz, tx, ty, tz
   };
-  std::vector<std::vector<Spill>> spill_;
+  // A range's ghosts, by entry of the list (ascending; the first `below` in lower ranges'
+  // rows): each entry's particles, and its own copy of the pair's history, which it updates as
+  // the row's owner does (the same inputs, so the same bits) without reading the owner's copy
+  // while that is being written. Built with the ranges (index_ranges).
+  struct Ghosts {
+    std::vector<std::int32_t> owner, partner;
+    std::vector<double> hx, hy, hz;
+    std::vector<std::uint8_t> touched;
+    std::int32_t below = 0;
+  };
+  std::vector<Ghosts> ghosts_;
+  void clear_ghosts(std::size_t nt);
+  std::vector<std::int32_t> row_lo_, row_hi_;  // per row of the list: see fill_owners
+  // Per range: seconds in its step job since the last balance, and its share of the work
+  // model's total (balance_ranges moves the shares towards the ranges' measured speeds).
+  struct alignas(64) RangeTime {
+    double s = 0;
+  };
+  std::vector<RangeTime> range_s_;
+  std::vector<double> share_;
   // Per range (not the last): its contacts' (z_i, z_j, fx, fz) for the plane sums, added
   // after the pair loop from the last range down, the pair loop's order on one thread.
   std::vector<std::vector<std::array<double, 4>>> plane_rec_;
-  std::vector<double> max_overlap_;            // per range
-  std::vector<std::vector<double>> lid_vals_;  // per range: the lid's terms, in index order
-  // Per range: the contact terms of its deferred particles, in the pair loop's order; and per
-  // particle, whether it is deferred: a big particle's row in a higher range reaches it.
-  std::vector<std::vector<Spill>> defer_;
-  std::vector<std::uint8_t> deferred_;
+  std::vector<double> max_overlap_;                 // per range
+  std::vector<std::vector<double>> lid_vals_;       // per range: the lid's terms, in index order
   std::vector<std::vector<std::int32_t>> lid_idx_;  // per range: the lid's particles, ascending
   std::vector<std::vector<double>> permute_tmp_;    // per thread, reused at every rebuild
   NeighborList spare_list_;                         // the list before last: reused buffers
@@ -325,9 +365,11 @@ class System {
   // 0 for a wall (the lid's move with the lid) or a sub-stepped particle: a mask for selects,
   // so that those loops have no branch and vectorise.
   std::vector<double> free_;
-  std::vector<double> xyzr_buf_;  // pack_positions' array, plus room to align it
-  double* xyzr_ = nullptr;        // into xyzr_buf_, 32-byte aligned
-  bool packed_ = false;           // whether xyzr_ holds every particle's current position
+  std::vector<double> xyzr_buf_, motion_buf_;  // pack_positions' arrays, plus room to align
+  double* xyzr_[2] = {nullptr, nullptr};       // into xyzr_buf_, 32-byte aligned
+  double* motion_[2] = {nullptr, nullptr};     // into motion_buf_, 64-byte aligned
+  int cur_ = 0;                                // the current copies
+  bool packed_ = false;  // whether xyzr_ holds every particle's current position
   // Sub-stepped particles (multiple time stepping), in index order; derived from the roles.
   int substeps_ = 1;
   std::vector<std::int32_t> fast_;

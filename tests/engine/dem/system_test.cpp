@@ -293,26 +293,30 @@ std::vector<double> gas_heights(const Particles& p, int threads, bool in_turn = 
 }
 
 TEST(Determinism, AnyThreadCountGivesTheBitsOfOne) {
-  // in_turn: the first thread's own block and then the whole of the second's from its back,
-  // where two threads take ranges from each other as each gets ahead.
+  // in_turn: one thread runs the ranges one after another, with timings (and so splits: see
+  // System::balance_ranges) unlike those of threads side by side.
   const Particles p = gas(9, 300);
   auto run = [&](int threads, bool in_turn = false) { return gas_heights(p, threads, in_turn); };
   // Every sum is added in the order one thread adds it, whatever the split into ranges and
   // whichever thread ran which range. A granular gas amplifies a rounding difference
-  // chaotically (a force summed in another order, as before the deferred particles, made a
-  // different trajectory within these 3000 steps), so equal bits are the check.
+  // chaotically (a range's ghosts added before its own rows' terms made a different
+  // trajectory within these 3000 steps: checked), so equal bits are the check.
   const auto one = run(1);
   EXPECT_EQ(one, run(1));
   EXPECT_EQ(one, run(2));
   EXPECT_EQ(one, run(2, true));
   EXPECT_EQ(one, run(3));
   EXPECT_EQ(one, run(3, true));
+  // Ranges of about 40 particles, thinner than the rows' reach: a range's ghosts then come
+  // from rows two and more ranges below it.
+  EXPECT_EQ(one, run(8, true));
 }
 
 // A big particle (larger than the cells are sized for) owns its pairs with lower indices too,
-// so its row reaches particles in lower ranges, whose own range's terms must then wait for
-// its spill (System::deferred_) to keep the one-thread order. The gas above has none; here six
-// spheres 2.5 times the others' radius. Switching the deferral off fails this test (checked).
+// so its row reaches particles in lower ranges, which evaluate those entries as ghosts before
+// their own rows (the one-thread order: the list runs backwards). The gas above has none; here
+// six spheres 2.5 times the others' radius. Those ghosts run after the own rows fails this
+// test (checked).
 TEST(Determinism, BigParticlesAnyThreadCountGivesTheBitsOfOne) {
   Particles p = gas(13, 300);
   std::mt19937_64 rng(14);
@@ -385,12 +389,13 @@ TEST(Restore, IntoASystemThatHasMovedOnGivesTheSameBits) {
   }
 }
 
-// More ranges than particles: two spheres on 2 and 3 threads are 8 and 12 ranges, most of them
-// empty (no particles, no layers for the rebuild test to combine, no entries). Each sphere's
+// More ranges than particles: two spheres on 3 threads are 3 ranges, on 8 (run in turn) 8, most
+// of them empty (no particles, no layers for the rebuild test to combine, no entries, no
+// ghosts). Each sphere's
 // force comes from its one contact, so there is no sum whose order could differ: every thread
 // count gives the bits of one thread, through a collision and the rebuilds around it.
 TEST(Determinism, MoreRangesThanParticlesGiveTheBitsOfOneThread) {
-  auto run = [](int threads) {
+  auto run = [](int threads, bool in_turn = false) {
     const double d = 1.5e-3, v = 0.5, dt = 1e-7;
     Particles p;
     p.add(0.02, 0.025, 0.025, d / 2, kRho, Role::kBulk, 0);
@@ -399,7 +404,7 @@ TEST(Determinism, MoreRangesThanParticlesGiveTheBitsOfOneThread) {
     System s(p, kBox, kBox, law(12, true, 0.5), dt, 0, false);
     s.set_reorder(true);
     s.set_skin(1e-4);
-    s.set_threads(threads);
+    s.set_threads(threads, in_turn);
     s.initialise();
     for (int k = 0; k < 20000; ++k) s.step();
     EXPECT_GT(s.rebuilds(), 3) << threads << " threads";  // the rebuild test ran and fired
@@ -411,6 +416,7 @@ TEST(Determinism, MoreRangesThanParticlesGiveTheBitsOfOneThread) {
   EXPECT_LT(one[0] < one[1] ? one[4] : one[5], 0);
   EXPECT_EQ(run(2), one);
   EXPECT_EQ(run(3), one);
+  EXPECT_EQ(run(8, true), one);
 }
 
 // System::steps fuses the closing kick of one step with the opening kick and drift of the
@@ -521,12 +527,13 @@ TEST(NeighborSearch, ListsEveryPairWithinTheCutOffOnce) {
 }
 
 // The pair loop gathers touching pairs into batches of 128 for its vectorised contact law and
-// scatters the forces back, a range's own particles directly and the rest as spills. Against
-// the superposition of each touching pair evaluated alone (a two-particle System, so no batch
-// ever holds more than one pair): a 5 mm sphere with 300 touching 0.6 mm grains (its row spans
-// two batches and part of a third) among 400 random grains, random velocities and spins, for
-// both damping rules, with and without friction, on 1 and 3 threads. Only the order of the
-// sums differs, so the forces agree to 1e-12 of the largest.
+// scatters the forces back, each range into its own particles (the others' pairs with them as
+// ghosts: System::ghosts_). Against the superposition of each touching pair evaluated alone (a
+// two-particle System, so no batch ever holds more than one pair): a 5 mm sphere with 300
+// touching 0.6 mm grains (its row spans two batches and part of a third) among 400 random
+// grains, random velocities and spins, for both damping rules, with and without friction, on 1
+// and 3 threads. Only the order of the sums differs, so the forces agree to 1e-12 of the
+// largest.
 TEST(PairLoop, BatchedForcesAreTheSumOfEveryPairAlone) {
   std::mt19937_64 rng(21);
   std::uniform_real_distribution<double> u(-1, 1);
