@@ -166,10 +166,13 @@ Particles ShearCell::build_particles(const DemScene& s, std::mt19937_64& rng, do
 // quick dt), short enough that the list stays short at the paper's dt. The lower bound was a
 // tenth of a diameter until the pair loop got faster than the rebuilds: at the paper's dt
 // (where 40 steps of lid travel is below both bounds) a fifth ran 4 % faster on one thread and
-// 8 to 27 % on two, paper L2, 3 paired runs (tests/bench/dem_bench --skin).
+// 8 to 27 % on two, paper L2, 3 paired runs (tests/bench/dem_bench --skin). As the pair loop
+// got faster still, the rebuilds' share grew: three eighths (0.45 mm there) ran 4.5 % faster
+// than a fifth on one thread (10 of 10 paired rounds) and 6.6 % on two (9 of 10); 0.35 and 0.4
+// of a diameter within 2 % of it, slower in most rounds.
 double shear_cell_skin_m(const DemScene& resolved) {
   const double d_min = resolved.smallest_diameter_m();
-  return std::clamp(40 * resolved.u0_mps * resolved.dt_s, 0.2 * d_min, 0.5 * d_min);
+  return std::clamp(40 * resolved.u0_mps * resolved.dt_s, 0.375 * d_min, 0.5 * d_min);
 }
 
 ShearCell::ShearCell(const DemScene& scene, int threads)
