@@ -1,5 +1,6 @@
-// Geometry shared by the DEM loop and the analysis: periodic minimum image and the volume of a
-// sphere inside a horizontal slab (spherical caps, MISSION.md section 3).
+// Geometry shared by the DEM loop and the analysis: periodic minimum image, a displacement
+// rounded for order-free sums, and the volume of a sphere inside a horizontal slab (spherical
+// caps, MISSION.md section 3).
 #pragma once
 
 #include <algorithm>
@@ -22,6 +23,15 @@ inline double wrap(double x, double box) {
   x = std::fmod(x, box);
   if (x < 0) x += box;
   return x >= box ? 0.0 : x;
+}
+
+// u rounded to a multiple of 2^-32 m (0.23 nm): sums of such values are exact while below 2^21
+// m, so they do not depend on the order of the adds, and the layers' drifts (System's rebuild
+// test) are the same for any split of the particles into ranges. (q + M) - M rounds q to an
+// integer for |q| < 2^51 (the build does not reassociate floating-point adds); NaN stays NaN.
+inline double on_grid(double u) {
+  constexpr double kM = 0x1.8p52;
+  return ((u * 0x1p32 + kM) - kM) * 0x1p-32;
 }
 
 // Volume of the sphere (centre height zc, radius r) between the planes z = a and z = b > a:

@@ -333,15 +333,6 @@ SEGSCALE_SIMD_CLONES void kick_drift(
   }
 }
 
-// u rounded to a multiple of 2^-32 m (0.23 nm): sums of such values are exact while below 2^21
-// m, so they do not depend on the order of the adds, and the layers' drifts (needs_rebuild)
-// are the same for any split of the particles into ranges. (q + M) - M rounds q to an integer
-// for |q| < 2^51 (the build does not reassociate floating-point adds); NaN stays NaN.
-inline double on_grid(double u) {
-  constexpr double kM = 0x1.8p52;
-  return ((u * 0x1p32 + kM) - kM) * 0x1p-32;
-}
-
 // Where each of n particles went since the rebuild, for the rebuild test (see needs_rebuild):
 // its streamwise displacement ux (on_grid: for the layers' sums) and its squared deviation d2
 // from its layer's predicted drift. Vectorised apart from the running per-layer sums.

@@ -398,7 +398,7 @@ class System {
   std::vector<int> layer_part_n_;  // assign_layers' counts per part of the particles
   // Per range, per layer: the sum of streamwise drifts and the largest squared deviation from
   // the predicted drift, measured while the particles are moved (one pass, no second read).
-  // Sums of drifts rounded to a grid (on_grid in system.cpp): exact, so the same for any split
+  // Sums of drifts rounded to a grid (on_grid in geometry.h): exact, so the same for any split
   // of the particles into ranges, and so the same rebuilds (see bounds_).
   std::vector<std::vector<double>> layer_sum_, layer_dev_;
   std::vector<std::array<std::int32_t, 2>> layer_span_;    // per range: its first and last layer
