@@ -779,6 +779,7 @@ void System::set_threads(int n, bool in_turn) {
   threads_ = n < 1 ? 1 : n;
   ranges_ = threads_;
   share_.clear();
+  packed_ = false, cur_ = 0;  // the packed copies are sized for the thread count
   claims_ = std::make_unique<std::atomic<std::uint64_t>[]>(std::size_t(threads_));
   team_.reset();  // its workers first, then the new team's
   team_ = std::make_unique<core::Team>(threads_, in_turn);
@@ -1415,15 +1416,21 @@ void System::compute_forces(PlaneForces* planes, double kick_h, bool drift_next)
 void System::pack_positions() {
   const auto& p = st_.p;
   const std::size_t n = p.size();
-  if (xyzr_buf_.size() != 8 * n + 4) {
+  // One copy of xyzr_ and none of motion_ on one thread (see xyzr_): zero-filled, unused ones
+  // would be resident memory.
+  const std::size_t copies = threads_ > 1 ? 2 : 1;
+  const std::size_t xyzr_size = 4 * n * copies + 4, motion_size = threads_ > 1 ? 16 * n + 8 : 0;
+  if (xyzr_buf_.size() != xyzr_size || motion_buf_.size() != motion_size) {
     // xyzr 32-byte aligned, so that a particle's four values never straddle two cache lines;
     // motion_ 64-byte aligned: one line a particle.
-    xyzr_buf_.assign(8 * n + 4, 0.0), motion_buf_.assign(16 * n + 8, 0.0);
-    xyzr_[0] = reinterpret_cast<double*>((reinterpret_cast<std::uintptr_t>(xyzr_buf_.data()) + 31) &
-                                         ~std::uintptr_t(31));
-    motion_[0] = reinterpret_cast<double*>(
-        (reinterpret_cast<std::uintptr_t>(motion_buf_.data()) + 63) & ~std::uintptr_t(63));
-    xyzr_[1] = xyzr_[0] + 4 * n, motion_[1] = motion_[0] + 8 * n;
+    xyzr_buf_.assign(xyzr_size, 0.0), motion_buf_.assign(motion_size, 0.0);
+    auto align = [](double* q, std::uintptr_t a) {
+      return reinterpret_cast<double*>((reinterpret_cast<std::uintptr_t>(q) + a - 1) & ~(a - 1));
+    };
+    xyzr_[0] = align(xyzr_buf_.data(), 32);
+    xyzr_[1] = copies > 1 ? xyzr_[0] + 4 * n : xyzr_[0];
+    motion_[0] = motion_size ? align(motion_buf_.data(), 64) : nullptr;
+    motion_[1] = motion_size ? motion_[0] + 8 * n : nullptr;
   }
   run_equal_parts(n, kWorkParts, [&](int, std::size_t b, std::size_t e) { pack(b, e, cur_); });
   packed_ = true;
