@@ -624,7 +624,7 @@ void System::assign_layers() {
 
 void System::balance_ranges(bool work_known) {
   const std::size_t n = st_.p.size();
-  const auto nt = std::size_t(ranges_);
+  const auto nt = std::size_t(threads_);
   // The work model misjudges a range's time (contacts of the sheared and the resting parts
   // cost differently, and a shared machine's vCPUs do not run alike: one ran 40 % slower than
   // the other for whole runs here), so each share moves halfway towards what the range's
@@ -777,7 +777,6 @@ void System::clear_ghosts(std::size_t nt) {
 
 void System::set_threads(int n, bool in_turn) {
   threads_ = n < 1 ? 1 : n;
-  ranges_ = threads_;
   share_.clear();
   packed_ = false, cur_ = 0;  // the packed copies are sized for the thread count
   claims_ = std::make_unique<std::atomic<std::uint64_t>[]>(std::size_t(threads_));
@@ -789,7 +788,7 @@ void System::set_threads(int n, bool in_turn) {
 template <class F>
 void System::for_ranges(F&& f) {
   run_ranges(
-      ranges_, [this](int t) { return bounds_[std::size_t(t)]; }, f);
+      threads_, [this](int t) { return bounds_[std::size_t(t)]; }, f);
 }
 
 template <class B, class F>
@@ -1030,7 +1029,7 @@ void System::rebuild() {
   // of the 27), since all their particles have lower indices.
   const bool by_cell = !perm.empty();
   const double skin = st_.skin_m;
-  const bool count = ranges_ > 1;  // balance_ranges counts touching pairs on more than one range
+  const bool count = threads_ > 1;  // balance_ranges counts touching pairs on more than one thread
   std::vector<int> ox1, oy1;
   axis_offsets(1, nx, ox1), axis_offsets(1, ny, oy1);
   // Each thread lists the partners of its own range of i; the ranges are then concatenated in
@@ -1229,7 +1228,7 @@ template <bool kTangential>
 void System::compute_forces(PlaneForces* planes, double kick_h, bool drift_next) {
   auto& p = st_.p;
   auto& nl = st_.list;
-  const int nt = ranges_;
+  const int nt = threads_;
   const double kn = law_.kn_npm, gn = law_.gamma_n, dt = dt_s_;
   const bool pem = law_.per_effective_mass;
   const double L = length_m_, W = width_m_;
@@ -1552,7 +1551,7 @@ bool System::advance(PlaneForces* planes, bool drifted, bool drift_next) {
     // Kick, drift, and the rebuild test's measurements of where each particle went (see
     // needs_rebuild), in one pass while the particle is in registers. Sub-stepped particles
     // move later, in advance_fast(), which needs the others' largest speed.
-    vmax_part_.assign(std::size_t(ranges_), 0.0);
+    vmax_part_.assign(std::size_t(threads_), 0.0);
     for_ranges([&](int t, std::size_t b, std::size_t e) {
       drift_range(t, b, e, cur_);
       drift_lid(t);
@@ -1583,7 +1582,7 @@ bool System::advance(PlaneForces* planes, bool drifted, bool drift_next) {
   // Forces, and the closing half kick of every free particle (its force is final once the
   // force pass has added its body forces; a sub-stepped particle's own sub-steps kicked it),
   // and with drift_next the next step's opening kick and drift.
-  if (drift_next) vmax_part_.assign(std::size_t(ranges_), 0.0);
+  if (drift_next) vmax_part_.assign(std::size_t(threads_), 0.0);
   if (law_.has_tangential())
     compute_forces<true>(planes, h, drift_next);
   else
@@ -1594,7 +1593,7 @@ bool System::advance(PlaneForces* planes, bool drifted, bool drift_next) {
   if (drift_next) {
     // The lid's particles move with the lid, whose force is known only now.
     open_lid();
-    for (int t = 0; t < ranges_; ++t) drift_lid(t);
+    for (int t = 0; t < threads_; ++t) drift_lid(t);
   } else if (lid.enabled) {
     for (const auto& idx : lid_idx_) {
       for (const std::int32_t i : idx) p.vz[std::size_t(i)] = lid.vz_mps;

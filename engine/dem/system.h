@@ -193,8 +193,8 @@ class System {
   // The work of a particle for the balance: its own update, and per list entry (a contact
   // costs about six times a pair that does not touch).
   static constexpr double kWorkParticle = 2, kWorkEntry = 1, kWorkContact = 6;
-  // runs_, lid_idx_ and free_ for the current list and ranges, and owner_ and touched_ unless
-  // entries_known.
+  // runs_, lid_idx_, free_ and ghosts_ for the current list and ranges, and owner_, touched_,
+  // row_lo_ and row_hi_ unless entries_known.
   void index_ranges(bool entries_known = false);
   // owner_ of the list entries of particles [b, e), whose last row ends at entry `end` (the
   // rebuild fills them while start[e] may not be final yet), and those rows' lowest and
@@ -286,7 +286,6 @@ class System {
   double gravity_;
   bool bottom_plane_;
   int threads_ = 1;
-  int ranges_ = 1;  // particle ranges (bounds_): one per thread
   // Work stealing over the parts of a pass (run_ranges): thread m owns a contiguous block of
   // them, q = threads - 1 - m, and runs it from the front (even q) or the back (odd q), then
   // takes what is left of the others' from the end their owners reach last, which keeps each
@@ -298,8 +297,8 @@ class System {
   bool reorder_ = false;
   ForceStats stats_;
   bool diverged_ = false;
-  // Range t is particles [bounds_[t], bounds_[t+1]), one range per thread, split so that the
-  // ranges take the same time (balance_ranges: the work model, corrected by each range's
+  // Range t (one per thread: threads_ of them) is particles [bounds_[t], bounds_[t+1]), split so
+  // that the ranges take the same time (balance_ranges: the work model, corrected by each range's
   // measured time), recomputed at each rebuild. A range writes its own particles alone: it
   // adds its own rows' pairs (a pair is listed in the row of its lower index, bar big and
   // sub-stepped particles' pairs) into both particles where both are its own, and evaluates
