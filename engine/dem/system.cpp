@@ -14,21 +14,29 @@
 namespace segscale::dem {
 namespace {
 
-// The relative motion of a pair as its contact law needs it: v_i - v_j, and ri w_i + rj w_j
-// (whose cross product with the normal is the contact points' rotational velocity), from the
-// particle arrays (the sub-steps) or the packed motion records (System::motion_).
+// A particle's motion as the contact law reads it (velocity, angular velocity, radius, inverse
+// mass), from the particle arrays or from its packed record (System::motion_), and the
+// relative motion of a pair: v_i - v_j, and ri w_i + rj w_j (whose cross product with the
+// normal is the contact points' rotational velocity).
+struct Motion {
+  double vx, vy, vz, wx, wy, wz, r, im;
+};
+inline Motion motion_of(const Particles& p, std::size_t i) {
+  return {p.vx[i], p.vy[i], p.vz[i], p.wx[i], p.wy[i], p.wz[i], p.radius[i], p.inv_mass[i]};
+}
+inline Motion motion_of(const double* m) {
+  return {m[0], m[1], m[2], m[3], m[4], m[5], m[6], m[7]};
+}
 struct PairMotion {
   double dvx, dvy, dvz, ox, oy, oz;
 };
-
-inline PairMotion pair_motion(const Particles& p, std::size_t i, std::size_t j, double ri,
-                              double rj) {
-  return {p.vx[i] - p.vx[j],           p.vy[i] - p.vy[j],           p.vz[i] - p.vz[j],
-          ri * p.wx[i] + rj * p.wx[j], ri * p.wy[i] + rj * p.wy[j], ri * p.wz[i] + rj * p.wz[j]};
-}
-inline PairMotion pair_motion(const double* mi, const double* mj, double ri, double rj) {
-  return {mi[0] - mj[0],           mi[1] - mj[1],           mi[2] - mj[2],
-          ri * mi[3] + rj * mj[3], ri * mi[4] + rj * mj[4], ri * mi[5] + rj * mj[5]};
+inline PairMotion pair_motion(const Motion& i, const Motion& j) {
+  return {i.vx - j.vx,
+          i.vy - j.vy,
+          i.vz - j.vz,
+          i.r * i.wx + j.r * j.wx,
+          i.r * i.wy + j.r * j.wy,
+          i.r * i.wz + j.r * j.wz};
 }
 
 // The normal and tangential dashpots of a pair of effective mass m_eff, kg/s.
@@ -743,6 +751,7 @@ void System::index_ranges(bool entries_known) {
   // those near its lower boundary, and big particles'.
   clear_ghosts(nt);
   if (nt == 1) return;
+  exported_.assign(n, 0);
   const bool hist = nl.hx.size() == nl.partner.size();
   for_ranges([&](int t, std::size_t b, std::size_t e) {
     auto& g = ghosts_[std::size_t(t)];
@@ -762,10 +771,24 @@ void System::index_ranges(bool entries_known) {
         if (hist) g.hx.push_back(nl.hx[k]), g.hy.push_back(nl.hy[k]), g.hz.push_back(nl.hz[k]);
       }
     }
+    // What the other ranges read of it: its rows that reach beyond it (their ghosts), and its
+    // ghosts' partners (their own rows' entries).
+    auto& x = export_idx_[std::size_t(t)];
+    for (const std::int32_t j : g.partner) exported_[std::size_t(j)] = 1;
+    for (std::size_t i = b; i < e; ++i) {
+      if (exported_[i] || std::int64_t(row_lo_[i]) < std::int64_t(b) ||
+          std::int64_t(row_hi_[i]) >= std::int64_t(e))
+        x.push_back(std::int32_t(i));
+      exported_[i] = 0;
+    }
   });
 }
 
 void System::clear_ghosts(std::size_t nt) {
+  // The motion records were written for the old lists' exports: pack every particle again.
+  packed_ = false;
+  export_idx_.resize(nt);
+  for (auto& x : export_idx_) x.clear();
   ghosts_.resize(nt);
   for (auto& g : ghosts_) {  // capacity kept: no allocation at a rebuild of the same size
     for (auto* v : {&g.owner, &g.partner}) v->clear();
@@ -1279,9 +1302,11 @@ void System::compute_forces(PlaneForces* planes, double kick_h, bool drift_next)
     using F = ContactBatch;
     const ContactBatch a(batch_[t], batch_idx_[t]);
     // A touching pair's inputs into the batch, at q.
-    auto gather = [&](std::size_t q, double ri, double rj, double ims, const PairMotion& m,
-                      const double* hx, const double* hy, const double* hz) {
-      a[F::kRi][q] = ri, a[F::kRj][q] = rj, a[F::kImSum][q] = ims;
+    // Inlined by force: called from four loops, GCC made it a call (+5 % instructions).
+    auto gather = [&](std::size_t q, const Motion& mi, const Motion& mj, const double* hx,
+                      const double* hy, const double* hz) __attribute__((always_inline)) {
+      const PairMotion m = pair_motion(mi, mj);
+      a[F::kRi][q] = mi.r, a[F::kRj][q] = mj.r, a[F::kImSum][q] = mi.im + mj.im;
       a[F::kDvx][q] = m.dvx, a[F::kDvy][q] = m.dvy, a[F::kDvz][q] = m.dvz;
       a[F::kOx][q] = m.ox, a[F::kOy][q] = m.oy, a[F::kOz][q] = m.oz;
       if constexpr (kTangential) {
@@ -1292,20 +1317,23 @@ void System::compute_forces(PlaneForces* planes, double kick_h, bool drift_next)
     // kGhost (a std::bool_constant): the batch holds ghosts, whose partner j alone is this
     // range's, and whose histories are the range's copies (h: the arrays a.k indexes).
     auto flush = [&](std::size_t n, double* hx, double* hy, double* hz, auto kGhost) {
-      // The motion from the packed records on more than one thread (see xyzr_), else from
-      // the particle arrays: one loop each, the test outside them.
-      if (mot) {
-        for (std::size_t q = 0; q < n; ++q) {
-          const double* mi = mot + 8 * std::size_t(a.i[q]);
-          const double* mj = mot + 8 * std::size_t(a.j[q]);
-          gather(q, mi[6], mj[6], mi[7] + mj[7], pair_motion(mi, mj, mi[6], mj[6]), hx, hy, hz);
-        }
+      // On more than one thread a particle of another range comes from its packed record (its
+      // owner kicks it meanwhile: see xyzr_), one of this range's from the particle arrays
+      // (kicked after this loop). In a ghost batch i is the other range's; in the range's own
+      // rows j may be. One loop for one thread and one for more, the test outside them: one
+      // loop for both cost one thread 3.2 % more instructions (callgrind, paper L2).
+      if (!mot) {
+        for (std::size_t q = 0; q < n; ++q)
+          gather(q, motion_of(p, std::size_t(a.i[q])), motion_of(p, std::size_t(a.j[q])), hx, hy,
+                 hz);
       } else {
         for (std::size_t q = 0; q < n; ++q) {
           const auto i = std::size_t(a.i[q]), j = std::size_t(a.j[q]);
-          const double ri = p.radius[i], rj = p.radius[j];
-          gather(q, ri, rj, p.inv_mass[i] + p.inv_mass[j], pair_motion(p, i, j, ri, rj), hx, hy,
-                 hz);
+          const Motion mi = kGhost ? motion_of(mot + 8 * i) : motion_of(p, i);
+          if (kGhost || j - b < own)
+            gather(q, mi, motion_of(p, j), hx, hy, hz);
+          else
+            gather(q, mi, motion_of(mot + 8 * j), hx, hy, hz);
         }
       }
       if (pem)
@@ -1474,6 +1502,8 @@ void System::drift_range(int t, std::size_t b, std::size_t e, int buf) {
   std::int32_t la = -1;  // the layer of the particles just passed, and its running values
   double lsum = 0, ldev = 0;
   std::int32_t lo = lid_layer, hi = -1;  // the layers this range's particles are in
+  const auto& exp = export_idx_[std::size_t(t)];
+  std::size_t xi = 0;
   // In blocks (kBlock) that stay in L1 between the vectorised kick and drift and the scalar
   // pass after.
   for (std::size_t c = b; c < e; c += kBlock) {
@@ -1481,8 +1511,10 @@ void System::drift_range(int t, std::size_t b, std::size_t e, int buf) {
     kick_drift(ce - c, h, dt, &free_[c], &p.inv_mass[c], &p.inv_inertia[c], &p.fx[c], &p.fy[c],
                &p.fz[c], &p.tx[c], &p.ty[c], &p.tz[c], &p.vx[c], &p.vy[c], &p.vz[c], &p.wx[c],
                &p.wy[c], &p.wz[c], &p.x[c], &p.y[c], &p.z[c]);
-    if (packed_) {
-      pack(c, ce, buf);  // while the block is in L1
+    if (packed_) {  // while the block is in L1
+      for (std::size_t i = c; i < ce; ++i) pack_xyzr(i, buf);
+      for (; xi < exp.size() && std::size_t(exp[xi]) < ce; ++xi)
+        pack_motion(std::size_t(exp[xi]), buf);
     }
     std::array<double, kBlock> ux, d2;
     displacements(ce - c, L, W, &p.x[c], &p.y[c], &p.z[c], &st_.ref_x[c], &st_.ref_y[c],
@@ -1794,7 +1826,7 @@ void System::fast_forces(double tau_s, double h_s, double weight, bool last) {
         damping<true>(law_, m_eff, cn, ct);
       else
         damping<false>(law_, m_eff, cn, ct);
-      const PairMotion m = pair_motion(p, i, j, ri, rj);
+      const PairMotion m = pair_motion(motion_of(p, i), motion_of(p, j));
       if constexpr (kTangential) {
         contact_force<true>(dx, dy, dz, r, ri, rj, cn, ct, m, law_, h_s, nl.hx[k], nl.hy[k],
                             nl.hz[k], f, c);

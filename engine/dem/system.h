@@ -225,29 +225,29 @@ class System {
   // xyzr_: each particle's x, y, z and radius side by side, so that the pair loop's distance
   // test loads a particle in one instruction from one line (it read four arrays: 7 % faster on
   // one thread, paper L2); motion_: its vx, vy, vz, wx, wy, wz, radius and inverse mass, one
-  // line for the contact law's gather (it read eight arrays). Two copies of each on more than
-  // one thread (cur_ the current one; see compute_forces). pack_positions() fills the current
-  // copies and sets packed_; pack(i, buf) keeps particle i current once moved.
+  // line, which a range's pair loop reads for the other ranges' particles (see
+  // compute_forces). Two copies of each on more than one thread (cur_ the current one), none
+  // of motion_ on one. pack_positions() fills the current copies and sets packed_; pack(i, buf)
+  // keeps particle i current once moved, and the drift writes a motion record only where
+  // another range reads it (export_idx_).
   void pack_positions();
-  template <bool kMotion>
-  void pack(std::size_t i, int buf) {
+  void pack_xyzr(std::size_t i, int buf) {
     const auto& p = st_.p;
     double* q = xyzr_[buf] + 4 * i;
     q[0] = p.x[i], q[1] = p.y[i], q[2] = p.z[i], q[3] = p.radius[i];
-    if constexpr (kMotion) {
-      double* m = motion_[buf] + 8 * i;
-      m[0] = p.vx[i], m[1] = p.vy[i], m[2] = p.vz[i], m[3] = p.wx[i], m[4] = p.wy[i];
-      m[5] = p.wz[i], m[6] = p.radius[i], m[7] = p.inv_mass[i];
-    }
   }
-  // Particles [b, e) into copy buf; motion_ only on more than one thread (one thread's pair
-  // loop reads the particle arrays: it runs before the kicks). The test is outside the loop:
-  // inside it, two threads ran 3.5 % slower (16 paired rounds, paper L2).
+  void pack_motion(std::size_t i, int buf) {
+    const auto& p = st_.p;
+    double* m = motion_[buf] + 8 * i;
+    m[0] = p.vx[i], m[1] = p.vy[i], m[2] = p.vz[i], m[3] = p.wx[i], m[4] = p.wy[i];
+    m[5] = p.wz[i], m[6] = p.radius[i], m[7] = p.inv_mass[i];
+  }
+  // Particles [b, e) into copy buf. The thread test is outside the loops: inside one, two
+  // threads ran 3.5 % slower (16 paired rounds, paper L2).
   void pack(std::size_t b, std::size_t e, int buf) {
+    for (std::size_t i = b; i < e; ++i) pack_xyzr(i, buf);
     if (threads_ > 1) {
-      for (std::size_t i = b; i < e; ++i) pack<true>(i, buf);
-    } else {
-      for (std::size_t i = b; i < e; ++i) pack<false>(i, buf);
+      for (std::size_t i = b; i < e; ++i) pack_motion(i, buf);
     }
   }
   void pack(std::size_t i) { pack(i, i + 1, cur_); }
@@ -328,6 +328,12 @@ class System {
     std::int32_t below = 0;
   };
   std::vector<Ghosts> ghosts_;
+  // Per range, ascending: its particles whose motion another range's pair loop reads (owners
+  // of rows with a partner elsewhere, and its ghosts' partners), the only ones whose motion_
+  // records the drift writes: writing every particle's record cost two threads about 5 cycles
+  // a particle-step, 9 % of the step (paper L2). exported_ marks them while the lists are made.
+  std::vector<std::vector<std::int32_t>> export_idx_;
+  std::vector<std::uint8_t> exported_;
   void clear_ghosts(std::size_t nt);
   std::vector<std::int32_t> row_lo_, row_hi_;  // per row of the list: see fill_owners
   // Per range: seconds in its step job since the last balance, and its share of the work
