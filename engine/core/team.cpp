@@ -90,7 +90,7 @@ void Team::run(Job job, void* ctx) {
   if (sleepers_.load(std::memory_order_seq_cst) > 0) epoch_.notify_all();
   const auto b0 = Clock::now();
   job(ctx, 0);
-  busy_[0].s = std::chrono::duration<double>(Clock::now() - b0).count();
+  busy_[0].s += std::chrono::duration<double>(Clock::now() - b0).count();
   const int others = size_ - 1;
   auto pending = [&] { return done_.load(std::memory_order_acquire) != others; };
   if (!spin_while(spin_, pending)) {
@@ -98,10 +98,17 @@ void Team::run(Job job, void* ctx) {
     for (int d; (d = done_.load(std::memory_order_seq_cst)) != others;) done_.wait(d);
     owner_waits_.store(false, std::memory_order_relaxed);
   }
-  // The workers' busy_ were written before their done_ count, which was read with acquire.
   ++stats_.jobs;
   stats_.wall_s += std::chrono::duration<double>(Clock::now() - t0).count();
-  for (const auto& b : busy_) stats_.busy_s += b.s;
+}
+
+Team::Stats Team::stats() const {
+  // Between jobs (run() is the owner's, as is this): the workers' busy_ were written before
+  // their done_ count, which run() read with acquire.
+  Stats s = stats_;
+  s.busy_s = 0;
+  for (const auto& b : busy_) s.busy_s += b.s;
+  return s;
 }
 
 void Team::work(int member) {
@@ -117,7 +124,7 @@ void Team::work(int member) {
     if (stop_) return;
     const auto b0 = std::chrono::steady_clock::now();
     job_(ctx_, member);
-    busy_[std::size_t(member)].s =
+    busy_[std::size_t(member)].s +=
         std::chrono::duration<double>(std::chrono::steady_clock::now() - b0).count();
     done_.fetch_add(1, std::memory_order_seq_cst);
     if (owner_waits_.load(std::memory_order_seq_cst)) done_.notify_one();

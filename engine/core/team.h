@@ -52,7 +52,7 @@ class Team {
     double wall_s = 0, busy_s = 0;
     double idle_share(int size) const { return wall_s > 0 ? 1 - busy_s / (size * wall_s) : 0; }
   };
-  const Stats& stats() const { return stats_; }
+  Stats stats() const;
 
   // How long a waiting thread spins before it sleeps. libgomp spins for milliseconds too; a
   // DEM rebuild's serial parts take a few tenths of one between two jobs.
@@ -66,18 +66,22 @@ class Team {
   int size_;
   bool in_turn_;
   bool spin_;  // false under OMP_WAIT_POLICY=PASSIVE or with more members than CPUs
-  Job job_ = nullptr;
-  void* ctx_ = nullptr;
   bool stop_ = false;
   // A new job is published by bumping epoch_ (release); workers count themselves into
   // done_. sleepers_ and owner_waits_ say whether a notify is needed at all, so that a job
-  // whose threads are all spinning makes no system call.
+  // whose threads are all spinning makes no system call. The job shares epoch_'s cache line:
+  // a waiting worker gets both in one transfer, where on another line it read them one after
+  // the other, each a transfer between the cores (with busy_ below: 1.4 us a job before).
   alignas(64) std::atomic<std::uint64_t> epoch_{0};
+  Job job_ = nullptr;
+  void* ctx_ = nullptr;
   alignas(64) std::atomic<int> done_{0};
   alignas(64) std::atomic<int> sleepers_{0};
   std::atomic<bool> owner_waits_{false};
+  // Each member's time in jobs, summed by the member alone in its own line and read only by
+  // stats(): read after every job, the workers' lines crossed between the cores each time.
   struct alignas(64) Busy {
-    double s = 0;  // this member's time in the current job, written by the member alone
+    double s = 0;
   };
   std::vector<Busy> busy_;
   Stats stats_;

@@ -98,3 +98,25 @@ TEST(Team, OneMemberIsTheCallerAlone) {
   team.run(job);
   EXPECT_EQ(calls, 1);
 }
+
+TEST(Team, StatsCountEveryMembersBusyTimeWithinTheJobsWallTime) {
+  // Each member busy for at least 2 ms a job: the members' summed busy time is at least that
+  // per member and job, and no more than size x the jobs' wall time (a member is busy only
+  // inside a job, and a job's wall time spans every member's run of it). The summed busy
+  // time is kept by each member in its own line and added up when asked.
+  unsetenv("OMP_WAIT_POLICY");
+  Team team(2);
+  auto job = [](int) {
+    const auto until = std::chrono::steady_clock::now() + std::chrono::milliseconds(2);
+    while (std::chrono::steady_clock::now() < until) {
+    }
+  };
+  constexpr int kJobs = 5;
+  for (int k = 0; k < kJobs; ++k) team.run(job);
+  const auto s = team.stats();
+  EXPECT_EQ(s.jobs, kJobs);
+  EXPECT_GE(s.busy_s, 2 * kJobs * 2e-3);
+  EXPECT_LE(s.busy_s, 2 * s.wall_s * (1 + 1e-9));
+  EXPECT_GE(s.idle_share(2), 0.0);
+  EXPECT_LT(s.idle_share(2), 1.0);
+}
