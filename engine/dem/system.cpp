@@ -1410,8 +1410,7 @@ void System::compute_forces(PlaneForces* planes, double kick_h, bool drift_next)
     std::array<double, kBlock> lid_f;
     const auto& lid_idx = lid_idx_[t];
     std::size_t li = 0;
-    for (std::size_t c = b; c < e; c += kBlock) {
-      const std::size_t ce = std::min(e, c + kBlock);
+    auto body = [&](std::size_t c, std::size_t ce) {
       (drag > 0 ? body_forces_kick<true>
                 : body_forces_kick<false>)(ce - c, bf, &free_[c], &p.mass[c], &p.radius[c],
                                            &p.inv_mass[c], &p.inv_inertia[c], &p.z[c], &p.vx[c],
@@ -1423,8 +1422,18 @@ void System::compute_forces(PlaneForces* planes, double kick_h, bool drift_next)
       for (std::size_t i = 0; i < ce - c; ++i) {
         if (lid_f[i] != 0) lid_vals.push_back(lid_f[i]);  // a zero would not change the sum
       }
+    };
+    // With drift_next, the next step's kick and drift, in this job. On one thread each block's
+    // right after its body forces and closing kick, while its particles are in L1: paper L2,
+    // +5 % (48 paired rounds on either CPU, 37 won); a range of a two-thread step lost 1.5 %
+    // that way (0.993, 0.983, 0.980 in 12 rounds each), its half of the cell staying in the
+    // core's cache between the two passes anyway.
+    if (drift_next && threads_ == 1) {
+      drift_range(t, b, e, next, body);
+    } else {
+      for (std::size_t c = b; c < e; c += kBlock) body(c, std::min(e, c + kBlock));
+      if (drift_next) drift_range(t, b, e, next);
     }
-    if (drift_next) drift_range(t, b, e, next);  // the next step's, in this job
     range_s_[std::size_t(t)].s +=
         std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   });
@@ -1489,6 +1498,11 @@ void System::open_lid() {
 }
 
 void System::drift_range(int t, std::size_t b, std::size_t e, int buf) {
+  drift_range(t, b, e, buf, [](std::size_t, std::size_t) {});
+}
+
+template <class B>
+void System::drift_range(int t, std::size_t b, std::size_t e, int buf, B&& before) {
   auto& p = st_.p;
   const double h = 0.5 * dt_s_, dt = dt_s_;
   const double L = length_m_, W = width_m_;
@@ -1508,6 +1522,7 @@ void System::drift_range(int t, std::size_t b, std::size_t e, int buf) {
   // pass after.
   for (std::size_t c = b; c < e; c += kBlock) {
     const std::size_t ce = std::min(e, c + kBlock);
+    before(c, ce);
     kick_drift(ce - c, h, dt, &free_[c], &p.inv_mass[c], &p.inv_inertia[c], &p.fx[c], &p.fy[c],
                &p.fz[c], &p.tx[c], &p.ty[c], &p.tz[c], &p.vx[c], &p.vy[c], &p.vz[c], &p.wx[c],
                &p.wy[c], &p.wz[c], &p.x[c], &p.y[c], &p.z[c]);

@@ -180,6 +180,9 @@ class System {
   // measurements (layer_sum_, layer_dev_, vmax_part_); drift_lid(t) moves its lid particles
   // with the lid and measures them, which needs the lid's force summed over every range.
   void drift_range(int t, std::size_t b, std::size_t e, int buf);  // packs into copy buf
+  // The same, with before(c, ce) run on each block of particles [c, ce) before its kick.
+  template <class B>
+  void drift_range(int t, std::size_t b, std::size_t e, int buf, B&& before);
   void drift_lid(int t);
   void rebuild();
   bool needs_rebuild();
