@@ -1473,13 +1473,15 @@ void System::pack_positions() {
 }
 
 void System::steps(long long n, PlaneForces* planes) {
-  // A sub-stepped particle's sub-steps run between the drift and the force pass, and need
-  // the others' largest speed after the drift: those steps keep their passes apart.
-  const bool fuse = fast_.empty();
+  // Between two steps of one call the force pass's job also runs the next step's kick and
+  // drift (drift_next). A sub-stepped particle's sub-steps still run between the drift and the
+  // force pass, with the others' largest speed from that drift (vmax_part_, which the fused
+  // drift fills alike): the same bits as with the passes apart (S1, quick and paper scale, 1
+  // and 2 threads), so since the eleventh round they fuse too (they had kept apart).
   bool drifted = false;
   for (long long s = 0; s < n; ++s) {
     const bool last = s + 1 == n;
-    drifted = advance(last ? planes : nullptr, drifted, fuse && !last);
+    drifted = advance(last ? planes : nullptr, drifted, !last);
   }
 }
 
