@@ -424,9 +424,10 @@ TEST(Determinism, MoreRangesThanParticlesGiveTheBitsOfOneThread) {
 // the same steps one call each. A sheared bed between a wall-particle floor and a moving,
 // pressure-driven lid (whose particles move only once every range's force on the lid is
 // summed), with friction, reordering rebuilds and 1 and 2 threads; chunks of 1 to 50 steps,
-// as a shear cell calls it between its samples.
+// as a shear cell calls it between its samples. Also with a light intruder on 4 sub-steps,
+// whose sub-steps run between the fused drift and the force pass.
 TEST(Determinism, StepsInOneCallAreThoseOfOneCallEach) {
-  auto run = [](int threads, bool chunked) {
+  auto run = [](int threads, bool chunked, int substeps) {
     std::mt19937_64 rng(4);
     std::uniform_real_distribution<double> u(0, 1);
     const double L = 0.012, r = 6e-4, wr = 5e-4, top = 0.009;
@@ -440,7 +441,9 @@ TEST(Determinism, StepsInOneCallAreThoseOfOneCallEach) {
     }
     for (int i = 0; i < 300; ++i)
       p.add(u(rng) * L, u(rng) * L, 0.002 + u(rng) * 0.005, r, kRho, Role::kBulk, 0);
+    if (substeps > 1) p.add(L / 2, L / 2, 0.0045, r / 2, kRho, Role::kIntruder, 0);
     System s(p, L, L, law(12, true, 0.5), 1e-7, 9.81, true);
+    s.set_intruder_substeps(substeps);
     Lid lid;
     lid.enabled = true;
     lid.mass_kg = 2e-3;
@@ -471,9 +474,12 @@ TEST(Determinism, StepsInOneCallAreThoseOfOneCallEach) {
     all.push_back(s.lid().fz_n);
     return all;
   };
-  for (const int threads : {1, 2}) {
-    const auto one_by_one = run(threads, false);
-    EXPECT_EQ(run(threads, true), one_by_one) << threads << " threads";
+  for (const int substeps : {1, 4}) {
+    for (const int threads : {1, 2}) {
+      const auto one_by_one = run(threads, false, substeps);
+      EXPECT_EQ(run(threads, true, substeps), one_by_one)
+          << threads << " threads, " << substeps << " sub-steps";
+    }
   }
 }
 
