@@ -1285,8 +1285,11 @@ void System::compute_forces(PlaneForces* planes, double kick_h, bool drift_next)
   // evaluates again for its side alone), then the body forces, the closing half kick and, with
   // drift_next, the next step's opening kick and drift. See ghosts_ for why the sums are those
   // of one thread.
+  // Each range's time runs from the job's start on the calling thread, not from its own: a
+  // worker starts about 0.4 us later (across the dies), and balanced on their own times the
+  // calling thread waited that long for it at every step's end.
+  const auto t0 = std::chrono::steady_clock::now();
   for_ranges([&](int t, std::size_t b, std::size_t e) {
-    const auto t0 = std::chrono::steady_clock::now();
     for (auto* v : {&p.fx, &p.fy, &p.fz, &p.tx, &p.ty, &p.tz})
       std::fill(v->begin() + b, v->begin() + e, 0.0);
     double *fx = p.fx.data(), *fy = p.fy.data(), *fz = p.fz.data();
