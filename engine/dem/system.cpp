@@ -1477,10 +1477,10 @@ void System::pack_positions() {
 
 void System::steps(long long n, PlaneForces* planes) {
   // Between two steps of one call the force pass's job also runs the next step's kick and
-  // drift (drift_next). A sub-stepped particle's sub-steps still run between the drift and the
-  // force pass, with the others' largest speed from that drift (vmax_part_, which the fused
-  // drift fills alike): the same bits as with the passes apart (S1, quick and paper scale, 1
-  // and 2 threads), so since the eleventh round they fuse too (they had kept apart).
+  // drift (drift_next): one job a step. A sub-stepped particle's sub-steps still run between
+  // the drift and the force pass, with the others' largest speed from that drift (vmax_part_,
+  // which the fused drift fills alike), so they give the bits of the passes apart
+  // (Determinism.StepsInOneCallAreThoseOfOneCallEach).
   bool drifted = false;
   for (long long s = 0; s < n; ++s) {
     const bool last = s + 1 == n;
