@@ -530,11 +530,17 @@ bool System::needs_rebuild() {
     if (!lid_idx_[t].empty()) sum[lid] += st[lid], md[lid] = std::max(md[lid], dt[lid]);
   }
   for (auto& v : md) v = std::sqrt(v);
+  // The layers' sums are exact (so the same for any split) only below 2^21 m (on_grid). Every
+  // |u| of group a is at most |U_a| + md[a], so no partial sum of it exceeds n_a (|U_a| +
+  // md[a]); a rebuild, which sets every u to 0, comes before that reaches 2^20. Only a group
+  // of more than 2^21 / L particles (4e6 in a 1 m cell) can get there at all (grid_guard_).
+  bool rebuild = false;
+  for (std::size_t a = 0; a < nl && grid_guard_ && !rebuild; ++a)
+    rebuild = layer_n_[a] * (std::abs(layer_pred_[a]) + md[a]) >= 0x1p20;
   const double skin = st_.skin_m;
   auto closes = [&](int a, int b) {
     return md[a] + md[b] + std::abs(layer_pred_[a] - layer_pred_[b]) >= skin;
   };
-  bool rebuild = false;
   const int ng = int(nl) - 1;  // geometric layers; the last index is the lid
   for (int a = 0; a < ng && !rebuild; ++a) {
     rebuild = closes(a, a) || (a + 1 < ng && closes(a, a + 1));
@@ -614,6 +620,8 @@ void System::assign_layers() {
     for (int a = 0; a <= nl; ++a)
       layer_n_[std::size_t(a)] += layer_part_n_[t * std::size_t(nl + 1) + std::size_t(a)];
   }
+  // |u| <= L / 2 (the minimum image): below this, no layer's sum can leave on_grid's exact range.
+  grid_guard_ = *std::max_element(layer_n_.begin(), layer_n_.end()) * 0.5 * length_m_ >= 0x1p20;
   for (std::size_t i = 0; i < n; ++i) {
     if (p.radius[i] > st_.r_cell_m && p.role[i] != Role::kTopWall) {
       const int reach = int(std::ceil((p.radius[i] + st_.r_cell_m + st_.skin_m) / layer_dz_m_));

@@ -403,6 +403,7 @@ class System {
   std::vector<std::pair<std::int32_t, int>> big_;
   int lid_lo_ = 0, lid_hi_ = -1;  // geometric layers the lid's particles sit in
   std::vector<int> layer_n_;
+  bool grid_guard_ = false;        // whether a layer's sum could leave on_grid's exact range
   std::vector<int> layer_part_n_;  // assign_layers' counts per part of the particles
   // Per range, per layer: the sum of streamwise drifts and the largest squared deviation from
   // the predicted drift, measured while the particles are moved (one pass, no second read).

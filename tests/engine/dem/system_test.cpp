@@ -419,6 +419,39 @@ TEST(Determinism, MoreRangesThanParticlesGiveTheBitsOfOneThread) {
   EXPECT_EQ(run(8, true), one);
 }
 
+// The rebuild test's layer sums are exact only below 2^21 m (on_grid), and then the same for
+// any split. A cell so wide that one layer's drifts could sum past that: 300 spheres of 100 m
+// radius, 2 km apart in one layer of a 40 km cell, all moving at 2.5e4 m/s (25 m a step, each
+// within 1e-6 of that), so nothing touches and nothing strays from its layer by more than
+// centimetres against a skin of 200 m: no other reason for a rebuild. In 700 steps the drifts
+// reach 17.5 km and the layer's sum 5e6 m, where the sums over one range and over two part in
+// their last bits (without the guard this fails, with one rebuild); a rebuild whenever the
+// sum could reach 2^20 m (which sets every drift to 0) keeps them exact, so every thread count
+// gives the same state.
+TEST(Determinism, LayerSumsStayExactInACellWideEnoughToLeaveTheirRange) {
+  auto run = [](int threads) {
+    const double L = 4e4, r = 100;
+    std::mt19937_64 rng(7);
+    std::uniform_real_distribution<double> u(-1, 1);
+    Particles p;
+    for (int k = 0; k < 300; ++k) {
+      p.add(1000 + 2000 * (k % 20), 1000 + 2000 * (k / 20), r, r, kRho, Role::kBulk, 0);
+      p.vx[std::size_t(k)] = 2.5e4 * (1 + 1e-6 * u(rng));
+    }
+    System s(p, L, L, law(0, false), 1e-3, 0, false);
+    s.set_skin(200);
+    s.set_threads(threads, true);
+    s.initialise();
+    for (int k = 0; k < 700; ++k) s.step();
+    EXPECT_GE(s.rebuilds(), 5) << threads << " threads";  // about every 140 steps, at 3.5 km
+    EXPECT_FALSE(s.diverged());
+    return s.snapshot().drift_u_m;
+  };
+  const auto one = run(1);
+  EXPECT_EQ(run(2), one);
+  EXPECT_EQ(run(3), one);
+}
+
 // System::steps fuses the closing kick of one step with the opening kick and drift of the
 // next (one pass and one hand-off between threads a step less); it must give the bits of
 // the same steps one call each. A sheared bed between a wall-particle floor and a moving,
