@@ -533,7 +533,7 @@ bool System::needs_rebuild() {
   // The layers' sums are exact (so the same for any split) only below 2^21 m (on_grid). Every
   // |u| of group a is at most |U_a| + md[a], so no partial sum of it exceeds n_a (|U_a| +
   // md[a]); a rebuild, which sets every u to 0, comes before that reaches 2^20. Only a group
-  // of more than 2^21 / L particles (4e6 in a 1 m cell) can get there at all (grid_guard_).
+  // of more than 2^21 / L particles (2.1e6 in a 1 m cell) can get there at all (grid_guard_).
   bool rebuild = false;
   for (std::size_t a = 0; a < nl && grid_guard_ && !rebuild; ++a)
     rebuild = layer_n_[a] * (std::abs(layer_pred_[a]) + md[a]) >= 0x1p20;
