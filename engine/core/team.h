@@ -35,6 +35,7 @@ class Team {
   Team& operator=(const Team&) = delete;
 
   int size() const { return size_; }
+  bool in_turn() const { return in_turn_; }
   bool spins() const { return spin_; }  // whether waiting threads spin before they sleep
 
   // Runs job(member) once for every member and returns when all have.

@@ -1295,9 +1295,12 @@ void System::compute_forces(PlaneForces* planes, double kick_h, bool drift_next)
   // of one thread.
   // Each range's time runs from the job's start on the calling thread, not from its own: a
   // worker starts about 0.4 us later (across the dies), and balanced on their own times the
-  // calling thread waited that long for it at every step's end.
-  const auto t0 = std::chrono::steady_clock::now();
+  // calling thread waited that long for it at every step's end. Ranges run in turn (a test
+  // team) time their own run.
+  const auto job_t0 = std::chrono::steady_clock::now();
+  const bool in_turn = team_->in_turn();
   for_ranges([&](int t, std::size_t b, std::size_t e) {
+    const auto t0 = in_turn ? std::chrono::steady_clock::now() : job_t0;
     for (auto* v : {&p.fx, &p.fy, &p.fz, &p.tx, &p.ty, &p.tz})
       std::fill(v->begin() + b, v->begin() + e, 0.0);
     double *fx = p.fx.data(), *fy = p.fy.data(), *fz = p.fz.data();
