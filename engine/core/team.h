@@ -86,7 +86,7 @@ class Team {
     double s = 0;
   };
   std::vector<Busy> busy_;
-  Stats stats_;
+  Stats stats_;  // jobs and wall_s; busy_s is summed from busy_ by stats()
   std::vector<std::thread> workers_;
 };
 

@@ -245,8 +245,9 @@ class System {
     m[0] = p.vx[i], m[1] = p.vy[i], m[2] = p.vz[i], m[3] = p.wx[i], m[4] = p.wy[i];
     m[5] = p.wz[i], m[6] = p.radius[i], m[7] = p.inv_mass[i];
   }
-  // Particles [b, e) into copy buf. The thread test is outside the loops: inside one, two
-  // threads ran 3.5 % slower (16 paired rounds, paper L2).
+  // Particles [b, e) into copy buf, every motion record on more than one thread: for a full
+  // repack (pack_positions) and single particles moved outside the drift (the lid's, the
+  // sub-stepped ones). The drift packs its blocks itself, records only for export_idx_.
   void pack(std::size_t b, std::size_t e, int buf) {
     for (std::size_t i = b; i < e; ++i) pack_xyzr(i, buf);
     if (threads_ > 1) {
