@@ -644,18 +644,22 @@ void System::balance_ranges(bool work_known) {
   // The work model misjudges a range's time (contacts of the sheared and the resting parts
   // cost differently, and a shared machine's vCPUs do not run alike: one ran 40 % slower than
   // the other for whole runs here), so each share moves halfway towards what the range's
-  // measured speed since the last balance would have needed for equal times. The split
+  // measured speed since the last balance (its median step: see RangeTime) would have needed
+  // for equal times. The split
   // changes no result (see bounds_), only how long the threads wait for each other.
   if (share_.size() != nt) {
     share_.assign(nt, 1.0 / double(nt));
     range_s_.assign(nt, {});
   }
+  std::vector<double> step_s(nt, 0.0);  // each range's median step since the last balance
   bool timed = nt > 1;
-  for (const auto& r : range_s_) timed = timed && r.s > 0;
+  for (std::size_t t = 0; t < nt && timed; ++t) {
+    timed = range_s_[t].n > 0 && (step_s[t] = range_s_[t].median()) > 0;
+  }
   if (timed) {
     std::vector<double> speed(nt);
     double total = 0;
-    for (std::size_t t = 0; t < nt; ++t) total += speed[t] = share_[t] / range_s_[t].s;
+    for (std::size_t t = 0; t < nt; ++t) total += speed[t] = share_[t] / step_s[t];
     // Each share at least a tenth of an even one: a thread descheduled for a while (a shared
     // machine) must not starve its range for good.
     double sum = 0;
@@ -665,7 +669,7 @@ void System::balance_ranges(bool work_known) {
     }
     for (auto& f : share_) f /= sum;
   }
-  for (auto& r : range_s_) r.s = 0;
+  for (auto& r : range_s_) r.n = 0;
   bounds_.assign(nt + 1, n);
   bounds_[0] = 0;
   const auto& nl = st_.list;
@@ -1448,8 +1452,8 @@ void System::compute_forces(PlaneForces* planes, double kick_h, bool drift_next)
       for (std::size_t c = b; c < e; c += kBlock) body(c, std::min(e, c + kBlock));
       if (drift_next) drift_range(t, b, e, next);
     }
-    range_s_[std::size_t(t)].s +=
-        std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    range_s_[std::size_t(t)].add(
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
   });
   for (int u = nt - 2; u >= 0 && np; --u) {  // in the pair loop's order (see ghosts_)
     for (const auto& c : plane_rec_[std::size_t(u)])

@@ -340,10 +340,22 @@ class System {
   std::vector<std::uint8_t> exported_;
   void clear_ghosts(std::size_t nt);
   std::vector<std::int32_t> row_lo_, row_hi_;  // per row of the list: see fill_owners
-  // Per range: seconds in its step job since the last balance, and its share of the work
-  // model's total (balance_ranges moves the shares towards the ranges' measured speeds).
+  // Per range: its step jobs' times since the last balance (the last kSteps of them), and its
+  // share of the work model's total (balance_ranges moves the shares towards the ranges'
+  // measured speeds). Balanced on the median step, not the sum: a shared machine stalls a
+  // vCPU now and then for 30 to 65 us (6 to 8 % of the steps of a lone one-thread run here,
+  // 2.6 to 3.6 % of its time), which a sum counts as a slower range, and the next split was
+  // then off by as much the other way.
   struct alignas(64) RangeTime {
-    double s = 0;
+    static constexpr std::size_t kSteps = 256;
+    std::array<double, kSteps> step_s;
+    std::size_t n = 0;  // steps timed (the last kSteps kept, cyclically)
+    void add(double s) { step_s[n++ % kSteps] = s; }
+    double median() {  // of the kept steps; reorders them
+      const std::size_t k = std::min(n, kSteps);
+      std::nth_element(step_s.begin(), step_s.begin() + k / 2, step_s.begin() + k);
+      return step_s[k / 2];
+    }
   };
   std::vector<RangeTime> range_s_;
   std::vector<double> share_;
