@@ -1441,16 +1441,16 @@ void System::compute_forces(PlaneForces* planes, double kick_h, bool drift_next)
         if (lid_f[i] != 0) lid_vals.push_back(lid_f[i]);  // a zero would not change the sum
       }
     };
-    // With drift_next, the next step's kick and drift, in this job. On one thread each block's
-    // right after its body forces and closing kick, while its particles are in L1: paper L2,
-    // +5 % (48 paired rounds on either CPU, 37 won); a range of a two-thread step lost 1.5 %
-    // that way (0.993, 0.983, 0.980 in 12 rounds each), its half of the cell staying in the
-    // core's cache between the two passes anyway.
-    if (drift_next && threads_ == 1) {
+    // With drift_next, the next step's kick and drift, in this job, each block's right after
+    // its body forces and closing kick, while its particles are in L1: paper L2, one thread
+    // +5 % (48 paired rounds, 37 won, AMD EPYC VM); two threads +2.0 % (20 paired rounds, 16
+    // won; 48 rounds in all, 35 won) on the Intel Xeon VM with 2 MB of L2 a core, where on the
+    // AMD one they had lost 1.5 % that way (0.993, 0.983, 0.980 in 12 rounds each), so the
+    // eleventh round kept their passes apart.
+    if (drift_next) {
       drift_range(t, b, e, next, body);
     } else {
       for (std::size_t c = b; c < e; c += kBlock) body(c, std::min(e, c + kBlock));
-      if (drift_next) drift_range(t, b, e, next);
     }
     range_s_[std::size_t(t)].add(
         std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
