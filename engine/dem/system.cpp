@@ -677,8 +677,9 @@ void System::balance_ranges(bool work_known) {
     for (std::size_t t = 1; t < nt; ++t) bounds_[t] = n * t / nt;
   } else {
     // Work of particle i (kWork*: the sheared upper half of a cell has more contacts per
-    // entry). Touching is judged at the positions of the rebuild, which are part of the state,
-    // so a restored run splits alike; right after a rebuild the search has counted them.
+    // entry). Touching is judged at the positions of the rebuild, which are part of the state;
+    // right after a rebuild the rebuild has counted them (the search, or the history transfer:
+    // the pairs touching a step before). Any split gives the same results (see bounds_).
     const auto& p = st_.p;
     auto& work = work_;
     if (!work_known) {
@@ -1064,7 +1065,12 @@ void System::rebuild() {
   // of the 27), since all their particles have lower indices.
   const bool by_cell = !perm.empty();
   const double skin = st_.skin_m;
-  const bool count = threads_ > 1;  // balance_ranges counts touching pairs on more than one thread
+  // balance_ranges' work counts the touching pairs (on more than one thread). With histories
+  // to move, those that have one (touching at their last evaluation, a step before these
+  // positions) are counted in the transfer below instead: counting in the search was 6 of its
+  // loop's 45 instructions a candidate, two threads' search 9 % slower than one thread's.
+  const bool from_history = hist && !old.start.empty() && old.hx.size() == old.partner.size();
+  const bool count = threads_ > 1 && !from_history;
   std::vector<int> ox1, oy1;
   axis_offsets(1, nx, ox1), axis_offsets(1, ny, oy1);
   // Each thread lists the partners of its own range of i; the ranges are then concatenated in
@@ -1218,42 +1224,46 @@ void System::rebuild() {
     }
   });
 
-  if (hist) {
-    if (!old.start.empty() && old.hx.size() == old.partner.size()) {
-      // A new pair's history is zero; only the old entries that have one (the pairs that
-      // touched at their last evaluation: about one entry in twenty) are looked up in the new
-      // list, instead of every new entry being looked up in the old one (0.32 ms a rebuild on
-      // one thread, paper L2). A reordered pair may have changed owner; its history is then
-      // found under the other particle, with the sign flipped (the elastic displacement of i
-      // relative to j is minus that of j relative to i). A zero history is +0 here, where
-      // looking every entry up moved a flipped one as -0: no state hash changed (1, 2 and 3
-      // threads, paper L2; L5; sub-stepped S1), and has_history is false for both.
-      std::vector<std::int32_t>& inv = inv_perm_;  // new index of each old particle
-      inv.resize(n);
-      for (std::size_t k = 0; k < n; ++k)
-        inv[perm.empty() ? k : std::size_t(perm[k])] = std::int32_t(k);
-      auto find = [&](std::int32_t i, std::int32_t j) {  // the entry of j in i's new row, or -1
-        for (auto e = nl.start[i]; e < nl.start[i + 1]; ++e) {
-          if (nl.partner[e] == j) return e;
+  if (from_history) {
+    // A new pair's history is zero; only the old entries that have one (the pairs that
+    // touched at their last evaluation: about one entry in twenty) are looked up in the new
+    // list, instead of every new entry being looked up in the old one (0.32 ms a rebuild on
+    // one thread, paper L2). A reordered pair may have changed owner; its history is then
+    // found under the other particle, with the sign flipped (the elastic displacement of i
+    // relative to j is minus that of j relative to i). A zero history is +0 here, where
+    // looking every entry up moved a flipped one as -0: no state hash changed (1, 2 and 3
+    // threads, paper L2; L5; sub-stepped S1), and has_history is false for both.
+    std::vector<std::int32_t>& inv = inv_perm_;  // new index of each old particle
+    inv.resize(n);
+    for (std::size_t k = 0; k < n; ++k)
+      inv[perm.empty() ? k : std::size_t(perm[k])] = std::int32_t(k);
+    auto find = [&](std::int32_t i, std::int32_t j) {  // the entry of j in i's new row, or -1
+      for (auto e = nl.start[i]; e < nl.start[i + 1]; ++e) {
+        if (nl.partner[e] == j) return e;
+      }
+      return std::int32_t(-1);
+    };
+    // Each pair is in one row of the old list and one of the new: the writes never meet.
+    // Each old row's pairs with a history count as touching in the balance's work of its
+    // particle (see count; a pair that changed owner counts for the other one: a work model).
+    const bool count_work = threads_ > 1;
+    run_equal_parts(n, nparts, [&](int, std::size_t ob, std::size_t oe) {
+      for (std::size_t oi = ob; oi < oe; ++oi) {
+        int touching = 0;
+        for (auto o = old.start[oi]; o < old.start[oi + 1]; ++o) {
+          if (!has_history(old, std::size_t(o))) continue;
+          ++touching;
+          const std::int32_t i = inv[oi], j = inv[std::size_t(old.partner[o])];
+          double sgn = 1;
+          std::int32_t e = find(i, j);
+          if (e < 0) e = find(j, i), sgn = -1;
+          if (e < 0) continue;  // parted beyond the cut-off: its history goes
+          nl.hx[e] = sgn * old.hx[o], nl.hy[e] = sgn * old.hy[o], nl.hz[e] = sgn * old.hz[o];
+          touched_[std::size_t(e)] = 1;
         }
-        return std::int32_t(-1);
-      };
-      // Each pair is in one row of the old list and one of the new: the writes never meet.
-      run_equal_parts(n, nparts, [&](int, std::size_t ob, std::size_t oe) {
-        for (std::size_t oi = ob; oi < oe; ++oi) {
-          for (auto o = old.start[oi]; o < old.start[oi + 1]; ++o) {
-            if (!has_history(old, std::size_t(o))) continue;
-            const std::int32_t i = inv[oi], j = inv[std::size_t(old.partner[o])];
-            double sgn = 1;
-            std::int32_t e = find(i, j);
-            if (e < 0) e = find(j, i), sgn = -1;
-            if (e < 0) continue;  // parted beyond the cut-off: its history goes
-            nl.hx[e] = sgn * old.hx[o], nl.hy[e] = sgn * old.hy[o], nl.hz[e] = sgn * old.hz[o];
-            touched_[std::size_t(e)] = 1;
-          }
-        }
-      });
-    }
+        if (count_work) work[std::size_t(inv[oi]) + 1] += (kWorkContact - kWorkEntry) * touching;
+      }
+    });
   }
   spare_list_ = std::move(old);
   balance_ranges(true);
