@@ -815,7 +815,7 @@ void System::set_threads(int n, bool in_turn) {
   threads_ = n < 1 ? 1 : n;
   share_.clear();
   packed_ = false, cur_ = 0;  // the packed copies are sized for the thread count
-  claims_ = std::make_unique<std::atomic<std::uint64_t>[]>(std::size_t(threads_));
+  claims_ = std::make_unique<Claim[]>(std::size_t(threads_));
   team_.reset();  // its workers first, then the new team's
   team_ = std::make_unique<core::Team>(threads_, in_turn);
   balance_ranges();
@@ -836,7 +836,7 @@ void System::run_ranges(int nr, B&& begin, F&& f) {
   }
   for (int q = 0; q < nt; ++q) {
     const auto front = std::uint64_t(nr * q / nt), end = std::uint64_t(nr * (q + 1) / nt);
-    claims_[std::size_t(q)].store(front | end << 32, std::memory_order_relaxed);
+    claims_[std::size_t(q)].w.store(front | end << 32, std::memory_order_relaxed);
   }
   // Takes range `front` (from_front) or `end - 1` off block q; -1 when it is empty. The
   // owners of even blocks run them front to back, of odd ones back to front, and a thread that
@@ -849,7 +849,7 @@ void System::run_ranges(int nr, B&& begin, F&& f) {
   // body-force passes took 13 and 19 % longer (temporary timers, 3 interleaved runs, paper
   // L2); two threads gained 1 to 7 % (medians of 6 and 10 interleaved rounds).
   auto claim = [this](int q, bool from_front) {
-    auto& c = claims_[std::size_t(q)];
+    auto& c = claims_[std::size_t(q)].w;
     std::uint64_t w = c.load(std::memory_order_relaxed);
     for (;;) {
       const std::uint64_t front = w & 0xffffffffu, end = w >> 32;

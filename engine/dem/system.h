@@ -295,8 +295,12 @@ class System {
   // takes what is left of the others' from the end their owners reach last, which keeps each
   // thread on its own particles (and caches) otherwise. The step's ranges are one part per
   // block: their split follows the threads' speeds instead (balance_ranges). One word per
-  // block: its next part (low half) and end (high half).
-  std::unique_ptr<std::atomic<std::uint64_t>[]> claims_;
+  // block: its next part (low half) and end (high half), each in a cache line of its own: in
+  // one line, each thread's claim on its own block took the line from the other core.
+  struct alignas(64) Claim {
+    std::atomic<std::uint64_t> w{0};
+  };
+  std::unique_ptr<Claim[]> claims_;
   std::unique_ptr<core::Team> team_ = std::make_unique<core::Team>(1);  // threads_ members
   bool reorder_ = false;
   ForceStats stats_;
