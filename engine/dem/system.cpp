@@ -523,7 +523,8 @@ bool System::needs_rebuild() {
   for (std::size_t t = 0; t < layer_sum_.size(); ++t) {
     const auto& st = layer_sum_[t];
     const auto& dt = layer_dev_[t];
-    for (std::int32_t a = layer_span_[t][0]; a <= layer_span_[t][1]; ++a) {  // none if empty
+    for (std::int32_t a = range_out_[t].layer_span[0]; a <= range_out_[t].layer_span[1];
+         ++a) {  // none if empty
       sum[std::size_t(a)] += st[std::size_t(a)];
       md[std::size_t(a)] = std::max(md[std::size_t(a)], dt[std::size_t(a)]);
     }
@@ -713,7 +714,7 @@ void System::balance_ranges(bool work_known) {
   plane_rec_.resize(nt), lid_idx_.resize(nt), lid_vals_.resize(nt);
   batch_.resize(nt), batch_idx_.resize(nt);
   index_ranges(work_known);
-  layer_sum_.resize(nt), layer_dev_.resize(nt), layer_span_.resize(nt);
+  layer_sum_.resize(nt), layer_dev_.resize(nt), range_out_.resize(nt);
 }
 
 void System::index_ranges(bool entries_known) {
@@ -1278,7 +1279,7 @@ void System::compute_forces(PlaneForces* planes, double kick_h, bool drift_next)
   const bool pem = law_.per_effective_mass;
   const double L = length_m_, W = width_m_;
   const std::size_t np = planes ? planes->fz_n.size() : 0;
-  max_overlap_.assign(nt, 0.0);
+  for (auto& r : range_out_) r.max_overlap = 0;
   if (planes) {
     std::fill(planes->fx_n.begin(), planes->fx_n.end(), 0.0);
     std::fill(planes->fz_n.begin(), planes->fz_n.end(), 0.0);
@@ -1421,7 +1422,7 @@ void System::compute_forces(PlaneForces* planes, double kick_h, bool drift_next)
           nl.hz.data(), touched_.data(), std::false_type{});
     }
     ghosts(0, g.below);  // the lower ranges'
-    max_overlap_[t] = mo;
+    range_out_[std::size_t(t)].max_overlap = mo;
     for (const Spill& sp : fast_spill_) {  // the sub-stepped particles' pairs, over the step
       const std::size_t j = std::size_t(sp.j);
       if (j - b >= e - b) continue;
@@ -1470,7 +1471,9 @@ void System::compute_forces(PlaneForces* planes, double kick_h, bool drift_next)
       add_to_planes(*planes, planes->fx_n.data(), planes->fz_n.data(), c[0], c[1], c[2], c[3]);
   }
   if (drift_next) cur_ = next;
-  stats_.max_overlap_frac = *std::max_element(max_overlap_.begin(), max_overlap_.end());
+  stats_.max_overlap_frac = 0;
+  for (const auto& r : range_out_)
+    stats_.max_overlap_frac = std::max(stats_.max_overlap_frac, r.max_overlap);
   lid.fz_n = 0;
   for (const auto& v : lid_vals_) {  // in range order: index order
     for (const double f : v) lid.fz_n += f;
@@ -1503,7 +1506,7 @@ void System::pack_positions() {
 void System::steps(long long n, PlaneForces* planes) {
   // Between two steps of one call the force pass's job also runs the next step's kick and
   // drift (drift_next): one job a step. A sub-stepped particle's sub-steps still run between
-  // the drift and the force pass, with the others' largest speed from that drift (vmax_part_,
+  // the drift and the force pass, with the others' largest speed from that drift (range_out_,
   // which the fused drift fills alike), so they give the bits of the passes apart
   // (Determinism.StepsInOneCallAreThoseOfOneCallEach).
   bool drifted = false;
@@ -1584,8 +1587,8 @@ void System::drift_range(int t, std::size_t b, std::size_t e, int buf, B&& befor
     }
   }
   if (la >= 0) sum[std::size_t(la)] = lsum, dev[std::size_t(la)] = ldev;
-  vmax_part_[std::size_t(t)] = v2max;
-  layer_span_[std::size_t(t)] = {lo, hi};
+  range_out_[std::size_t(t)].vmax2 = v2max;
+  range_out_[std::size_t(t)].layer_span = {lo, hi};
 }
 
 void System::drift_lid(int t) {
@@ -1596,7 +1599,7 @@ void System::drift_lid(int t) {
   const double dt = dt_s_, L = length_m_, W = width_m_;
   const bool partners = !fast_.empty();       // the sub-steps need the others' largest speed
   const std::size_t a = layer_n_.size() - 1;  // the lid is the last group
-  double lsum = 0, ldev = 0, v2max = vmax_part_[std::size_t(t)];
+  double lsum = 0, ldev = 0, v2max = range_out_[std::size_t(t)].vmax2;
   // The lid's particles alone are in its group, so adding them here in index order gives the
   // sum drift_range would have given them (and max is order-free).
   for (const std::int32_t k : idx) {
@@ -1615,7 +1618,7 @@ void System::drift_lid(int t) {
     lsum += on_grid(u), ldev = std::max(ldev, dx * dx + dy * dy + dz * dz);
   }
   layer_sum_[std::size_t(t)][a] = lsum, layer_dev_[std::size_t(t)][a] = ldev;
-  vmax_part_[std::size_t(t)] = v2max;
+  range_out_[std::size_t(t)].vmax2 = v2max;
 }
 
 bool System::advance(PlaneForces* planes, bool drifted, bool drift_next) {
@@ -1628,14 +1631,16 @@ bool System::advance(PlaneForces* planes, bool drifted, bool drift_next) {
     // Kick, drift, and the rebuild test's measurements of where each particle went (see
     // needs_rebuild), in one pass while the particle is in registers. Sub-stepped particles
     // move later, in advance_fast(), which needs the others' largest speed.
-    vmax_part_.assign(std::size_t(threads_), 0.0);
+    for (auto& r : range_out_) r.vmax2 = 0;
     for_ranges([&](int t, std::size_t b, std::size_t e) {
       drift_range(t, b, e, cur_);
       drift_lid(t);
     });
   }
   if (mts) {
-    fast_vmax_ = std::sqrt(*std::max_element(vmax_part_.begin(), vmax_part_.end()));
+    double v2 = 0;
+    for (const auto& r : range_out_) v2 = std::max(v2, r.vmax2);
+    fast_vmax_ = std::sqrt(v2);
     fast_planes_target_ = planes;
     save_fast();
     advance_fast();
@@ -1659,7 +1664,9 @@ bool System::advance(PlaneForces* planes, bool drifted, bool drift_next) {
   // Forces, and the closing half kick of every free particle (its force is final once the
   // force pass has added its body forces; a sub-stepped particle's own sub-steps kicked it),
   // and with drift_next the next step's opening kick and drift.
-  if (drift_next) vmax_part_.assign(std::size_t(threads_), 0.0);
+  if (drift_next) {
+    for (auto& r : range_out_) r.vmax2 = 0;
+  }
   if (law_.has_tangential())
     compute_forces<true>(planes, h, drift_next);
   else

@@ -177,7 +177,7 @@ class System {
   double lid_accel() const;  // from its force at the current positions
   void open_lid();           // the lid's opening half kick and move
   // The opening kick and drift of range t's free particles, [b, e), with the rebuild test's
-  // measurements (layer_sum_, layer_dev_, vmax_part_); drift_lid(t) moves its lid particles
+  // measurements (layer_sum_, layer_dev_, range_out_); drift_lid(t) moves its lid particles
   // with the lid and measures them, which needs the lid's force summed over every range.
   void drift_range(int t, std::size_t b, std::size_t e, int buf);  // packs into copy buf
   // The same, with before(c, ce) run on each block of particles [c, ce) before its kick.
@@ -363,10 +363,18 @@ class System {
   };
   std::vector<RangeTime> range_s_;
   std::vector<double> share_;
+  // What a range's job writes besides its particles, read by the calling thread after it:
+  // each range's in cache lines of its own (side by side in one line, each write took the
+  // line from the core that wrote it last).
+  struct alignas(64) RangeOut {
+    double max_overlap = 0;  // the largest overlap / smaller diameter of its pairs
+    double vmax2 = 0;        // the largest squared speed of its particles but sub-stepped ones
+    std::array<std::int32_t, 2> layer_span{};  // its first and last layer (drift_range)
+  };
+  std::vector<RangeOut> range_out_;
   // Per range (not the last): its contacts' (z_i, z_j, fx, fz) for the plane sums, added
   // after the pair loop from the last range down, the pair loop's order on one thread.
   std::vector<std::vector<std::array<double, 4>>> plane_rec_;
-  std::vector<double> max_overlap_;                 // per range
   std::vector<std::vector<double>> lid_vals_;       // per range: the lid's terms, in index order
   std::vector<std::vector<std::int32_t>> lid_idx_;  // per range: the lid's particles, ascending
   std::vector<std::vector<double>> permute_tmp_;    // per thread, reused at every rebuild
@@ -407,7 +415,6 @@ class System {
   std::vector<double> fast_planes_;            // fx then fz per plane at the end of the step
   PlaneForces* fast_planes_target_ = nullptr;
   double fast_lid_fz_ = 0, fast_overlap_ = 0, fast_vmax_ = 0, fast_reach_r_m_ = 0;
-  std::vector<double> vmax_part_;  // per range: the largest squared speed of the others
   struct FastSaved {
     std::vector<double> kin;   // x y z vx vy vz wx wy wz fx fy fz tx ty tz per fast particle
     std::vector<double> hist;  // hx hy hz of their list rows
@@ -427,7 +434,6 @@ class System {
   // Sums of drifts rounded to a grid (on_grid in geometry.h): exact, so the same for any split
   // of the particles into ranges, and so the same rebuilds (see bounds_).
   std::vector<std::vector<double>> layer_sum_, layer_dev_;
-  std::vector<std::array<std::int32_t, 2>> layer_span_;    // per range: its first and last layer
   std::vector<double> layer_total_sum_, layer_total_dev_;  // needs_rebuild's sums over ranges
   std::vector<double> layer_pred_;  // the drift each layer's deviations are measured against
 };
