@@ -520,9 +520,9 @@ bool System::needs_rebuild() {
   auto& md = layer_total_dev_;
   sum.assign(nl, 0.0), md.assign(nl, 0.0);
   const std::size_t lid = nl - 1;
-  for (std::size_t t = 0; t < layer_sum_.size(); ++t) {
-    const auto& st = layer_sum_[t];
-    const auto& dt = layer_dev_[t];
+  for (std::size_t t = 0; t < range_out_.size(); ++t) {
+    const auto& st = range_out_[t].layer_sum;
+    const auto& dt = range_out_[t].layer_dev;
     for (std::int32_t a = range_out_[t].layer_span[0]; a <= range_out_[t].layer_span[1];
          ++a) {  // none if empty
       sum[std::size_t(a)] += st[std::size_t(a)];
@@ -711,10 +711,10 @@ void System::balance_ranges(bool work_known) {
       bounds_[t] = i;
     }
   }
-  plane_rec_.resize(nt), lid_idx_.resize(nt), lid_vals_.resize(nt);
+  lid_idx_.resize(nt);
   batch_.resize(nt), batch_idx_.resize(nt);
   index_ranges(work_known);
-  layer_sum_.resize(nt), layer_dev_.resize(nt), range_out_.resize(nt);
+  range_out_.resize(nt);
 }
 
 void System::index_ranges(bool entries_known) {
@@ -1320,7 +1320,7 @@ void System::compute_forces(PlaneForces* planes, double kick_h, bool drift_next)
       std::fill(v->begin() + b, v->begin() + e, 0.0);
     double *fx = p.fx.data(), *fy = p.fy.data(), *fz = p.fz.data();
     double *tx = p.tx.data(), *ty = p.ty.data(), *tz = p.tz.data();
-    auto& plane_rec = plane_rec_[t];
+    auto& plane_rec = range_out_[std::size_t(t)].plane_rec;
     plane_rec.clear();
     const std::size_t own = e - b;
     double mo = 0;
@@ -1434,7 +1434,7 @@ void System::compute_forces(PlaneForces* planes, double kick_h, bool drift_next)
     // keep grains from slipping through the gaps of the wall-particle layers), and the lid's
     // force: its particles' contact forces and the grains' pushes on its plane, added in index
     // order.
-    auto& lid_vals = lid_vals_[std::size_t(t)];
+    auto& lid_vals = range_out_[std::size_t(t)].lid_vals;
     lid_vals.clear();
     std::array<double, kBlock> lid_f;
     const auto& lid_idx = lid_idx_[t];
@@ -1467,7 +1467,7 @@ void System::compute_forces(PlaneForces* planes, double kick_h, bool drift_next)
         std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
   });
   for (int u = nt - 2; u >= 0 && np; --u) {  // in the pair loop's order (see ghosts_)
-    for (const auto& c : plane_rec_[std::size_t(u)])
+    for (const auto& c : range_out_[std::size_t(u)].plane_rec)
       add_to_planes(*planes, planes->fx_n.data(), planes->fz_n.data(), c[0], c[1], c[2], c[3]);
   }
   if (drift_next) cur_ = next;
@@ -1475,8 +1475,8 @@ void System::compute_forces(PlaneForces* planes, double kick_h, bool drift_next)
   for (const auto& r : range_out_)
     stats_.max_overlap_frac = std::max(stats_.max_overlap_frac, r.max_overlap);
   lid.fz_n = 0;
-  for (const auto& v : lid_vals_) {  // in range order: index order
-    for (const double f : v) lid.fz_n += f;
+  for (const auto& r : range_out_) {  // in range order: index order
+    for (const double f : r.lid_vals) lid.fz_n += f;
   }
 }
 
@@ -1542,8 +1542,8 @@ void System::drift_range(int t, std::size_t b, std::size_t e, int buf, B&& befor
   const std::int32_t* fslot = fast_.empty() ? nullptr : fast_slot_.data();
   const std::size_t nlay = layer_n_.size();
   const auto lid_layer = std::int32_t(nlay) - 1;  // measured in drift_lid()
-  auto& sum = layer_sum_[t];
-  auto& dev = layer_dev_[t];
+  auto& sum = range_out_[std::size_t(t)].layer_sum;
+  auto& dev = range_out_[std::size_t(t)].layer_dev;
   sum.assign(nlay, 0.0), dev.assign(nlay, 0.0);
   double v2max = 0;
   std::int32_t la = -1;  // the layer of the particles just passed, and its running values
@@ -1617,7 +1617,7 @@ void System::drift_lid(int t) {
     const double dz = p.z[i] - st_.ref_z[i];
     lsum += on_grid(u), ldev = std::max(ldev, dx * dx + dy * dy + dz * dz);
   }
-  layer_sum_[std::size_t(t)][a] = lsum, layer_dev_[std::size_t(t)][a] = ldev;
+  range_out_[std::size_t(t)].layer_sum[a] = lsum, range_out_[std::size_t(t)].layer_dev[a] = ldev;
   range_out_[std::size_t(t)].vmax2 = v2max;
 }
 

@@ -177,7 +177,7 @@ class System {
   double lid_accel() const;  // from its force at the current positions
   void open_lid();           // the lid's opening half kick and move
   // The opening kick and drift of range t's free particles, [b, e), with the rebuild test's
-  // measurements (layer_sum_, layer_dev_, range_out_); drift_lid(t) moves its lid particles
+  // measurements (range_out_); drift_lid(t) moves its lid particles
   // with the lid and measures them, which needs the lid's force summed over every range.
   void drift_range(int t, std::size_t b, std::size_t e, int buf);  // packs into copy buf
   // The same, with before(c, ce) run on each block of particles [c, ce) before its kick.
@@ -370,12 +370,18 @@ class System {
     double max_overlap = 0;  // the largest overlap / smaller diameter of its pairs
     double vmax2 = 0;        // the largest squared speed of its particles but sub-stepped ones
     std::array<std::int32_t, 2> layer_span{};  // its first and last layer (drift_range)
+    // Its contacts' (z_i, z_j, fx, fz) for the plane sums (not the last range's: it adds its
+    // own), added after the pair loop from the last range down, the pair loop's order on one
+    // thread.
+    std::vector<std::array<double, 4>> plane_rec;
+    std::vector<double> lid_vals;  // the lid's terms, in index order
+    // Per layer: the sum of streamwise drifts and the largest squared deviation from the
+    // predicted drift, measured while the particles are moved (one pass, no second read).
+    // Sums of drifts rounded to a grid (on_grid in geometry.h): exact, so the same for any
+    // split of the particles into ranges, and so the same rebuilds (see bounds_).
+    std::vector<double> layer_sum, layer_dev;
   };
   std::vector<RangeOut> range_out_;
-  // Per range (not the last): its contacts' (z_i, z_j, fx, fz) for the plane sums, added
-  // after the pair loop from the last range down, the pair loop's order on one thread.
-  std::vector<std::vector<std::array<double, 4>>> plane_rec_;
-  std::vector<std::vector<double>> lid_vals_;       // per range: the lid's terms, in index order
   std::vector<std::vector<std::int32_t>> lid_idx_;  // per range: the lid's particles, ascending
   std::vector<std::vector<double>> permute_tmp_;    // per thread, reused at every rebuild
   NeighborList spare_list_;                         // the list before last: reused buffers
@@ -429,11 +435,6 @@ class System {
   std::vector<int> layer_n_;
   bool grid_guard_ = false;        // whether a layer's sum could leave on_grid's exact range
   std::vector<int> layer_part_n_;  // assign_layers' counts per part of the particles
-  // Per range, per layer: the sum of streamwise drifts and the largest squared deviation from
-  // the predicted drift, measured while the particles are moved (one pass, no second read).
-  // Sums of drifts rounded to a grid (on_grid in geometry.h): exact, so the same for any split
-  // of the particles into ranges, and so the same rebuilds (see bounds_).
-  std::vector<std::vector<double>> layer_sum_, layer_dev_;
   std::vector<double> layer_total_sum_, layer_total_dev_;  // needs_rebuild's sums over ranges
   std::vector<double> layer_pred_;  // the drift each layer's deviations are measured against
 };
