@@ -1600,6 +1600,9 @@ void System::drift_lid(int t) {
   const bool partners = !fast_.empty();       // the sub-steps need the others' largest speed
   const std::size_t a = layer_n_.size() - 1;  // the lid is the last group
   double lsum = 0, ldev = 0, v2max = range_out_[std::size_t(t)].vmax2;
+  // A motion record only for the lid's particles that other ranges read (as drift_range).
+  const auto& exp = export_idx_[std::size_t(t)];
+  std::size_t xi = 0;
   // The lid's particles alone are in its group, so adding them here in index order gives the
   // sum drift_range would have given them (and max is order-free).
   for (const std::int32_t k : idx) {
@@ -1607,7 +1610,12 @@ void System::drift_lid(int t) {
     if (lid.enabled) {
       p.vx[i] = lid.vx_mps, p.vy[i] = 0, p.vz[i] = lid.vz_mps;
       p.x[i] += dt * lid.vx_mps, p.z[i] += dt * lid.vz_mps;
-      if (packed_) pack(i);
+      if (packed_) {
+        pack_xyzr(i, cur_);
+        for (; xi < exp.size() && exp[xi] < k; ++xi) {
+        }
+        if (xi < exp.size() && exp[xi] == k) pack_motion(i, cur_);
+      }
     }
     if (partners && fast_slot_[i] < 0)
       v2max = std::max(v2max, p.vx[i] * p.vx[i] + p.vy[i] * p.vy[i] + p.vz[i] * p.vz[i]);

@@ -458,9 +458,11 @@ TEST(Determinism, LayerSumsStayExactInACellWideEnoughToLeaveTheirRange) {
 // pressure-driven lid (whose particles move only once every range's force on the lid is
 // summed), with friction, reordering rebuilds and 1 and 2 threads; chunks of 1 to 50 steps,
 // as a shear cell calls it between its samples. Also with a light intruder on 4 sub-steps,
-// whose sub-steps run between the fused drift and the force pass.
+// whose sub-steps run between the fused drift and the force pass. And every thread count the
+// bits of one: with 8 ranges in turn, the lid's particles make a range of their own whose
+// rows reach into the one below (its motion records are read there: System::drift_lid).
 TEST(Determinism, StepsInOneCallAreThoseOfOneCallEach) {
-  auto run = [](int threads, bool chunked, int substeps) {
+  auto run = [](int threads, bool chunked, int substeps, bool in_turn = false) {
     std::mt19937_64 rng(4);
     std::uniform_real_distribution<double> u(0, 1);
     const double L = 0.012, r = 6e-4, wr = 5e-4, top = 0.009;
@@ -486,7 +488,7 @@ TEST(Determinism, StepsInOneCallAreThoseOfOneCallEach) {
     lid.plane_offset_m = -wr;
     s.set_lid(lid);
     s.set_reorder(true);
-    s.set_threads(threads);
+    s.set_threads(threads, in_turn);
     s.initialise();
     const int total = 3000;
     for (int k = 0, m = 1; k < total; k += m, m = m % 50 + 7) {
@@ -508,11 +510,15 @@ TEST(Determinism, StepsInOneCallAreThoseOfOneCallEach) {
     return all;
   };
   for (const int substeps : {1, 4}) {
+    const auto one = run(1, true, substeps);
     for (const int threads : {1, 2}) {
       const auto one_by_one = run(threads, false, substeps);
       EXPECT_EQ(run(threads, true, substeps), one_by_one)
           << threads << " threads, " << substeps << " sub-steps";
+      EXPECT_EQ(one_by_one, one) << threads << " threads, " << substeps << " sub-steps";
     }
+    EXPECT_EQ(run(8, true, substeps, true), one)
+        << "8 ranges in turn, " << substeps << " sub-steps";
   }
 }
 
