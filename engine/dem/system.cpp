@@ -646,8 +646,8 @@ void System::balance_ranges(bool work_known) {
   // cost differently, and a shared machine's vCPUs do not run alike: one ran 40 % slower than
   // the other for whole runs here), so each share moves halfway towards what the range's
   // measured speed since the last balance (its median step: see RangeTime) would have needed
-  // for equal times. The split
-  // changes no result (see bounds_), only how long the threads wait for each other.
+  // for equal times. The split changes no result (see bounds_), only how long the threads
+  // wait for each other.
   if (share_.size() != nt) {
     share_.assign(nt, 1.0 / double(nt));
     range_s_.assign(nt, {});

@@ -177,8 +177,8 @@ class System {
   double lid_accel() const;  // from its force at the current positions
   void open_lid();           // the lid's opening half kick and move
   // The opening kick and drift of range t's free particles, [b, e), with the rebuild test's
-  // measurements (range_out_); drift_lid(t) moves its lid particles
-  // with the lid and measures them, which needs the lid's force summed over every range.
+  // measurements (range_out_); drift_lid(t) moves its lid particles with the lid and
+  // measures them, which needs the lid's force summed over every range.
   void drift_range(int t, std::size_t b, std::size_t e, int buf);  // packs into copy buf
   // The same, with before(c, ce) run on each block of particles [c, ce) before its kick.
   template <class B>
