@@ -1612,8 +1612,7 @@ void System::drift_lid(int t) {
       p.x[i] += dt * lid.vx_mps, p.z[i] += dt * lid.vz_mps;
       if (packed_) {
         pack_xyzr(i, cur_);
-        for (; xi < exp.size() && exp[xi] < k; ++xi) {
-        }
+        while (xi < exp.size() && exp[xi] < k) ++xi;
         if (xi < exp.size() && exp[xi] == k) pack_motion(i, cur_);
       }
     }
