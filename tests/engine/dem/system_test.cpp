@@ -510,12 +510,13 @@ TEST(Determinism, StepsInOneCallAreThoseOfOneCallEach) {
     return all;
   };
   for (const int substeps : {1, 4}) {
-    const auto one = run(1, true, substeps);
+    std::vector<double> one;  // one thread, chunked
     for (const int threads : {1, 2}) {
-      const auto one_by_one = run(threads, false, substeps);
-      EXPECT_EQ(run(threads, true, substeps), one_by_one)
+      const auto chunked = run(threads, true, substeps);
+      if (threads == 1) one = chunked;
+      EXPECT_EQ(chunked, run(threads, false, substeps))
           << threads << " threads, " << substeps << " sub-steps";
-      EXPECT_EQ(one_by_one, one) << threads << " threads, " << substeps << " sub-steps";
+      EXPECT_EQ(chunked, one) << threads << " threads, " << substeps << " sub-steps";
     }
     EXPECT_EQ(run(8, true, substeps, true), one)
         << "8 ranges in turn, " << substeps << " sub-steps";
