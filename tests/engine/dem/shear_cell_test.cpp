@@ -201,8 +201,12 @@ TEST(ShearCell, SubSteppedIntruderNeverMissesAPairAndRestoresBitForBit) {
 // relabelled system follows the same trajectory up to rounding; a lost or wrongly signed
 // history of a settled bed's contacts (xi ~ 1e-7 m) would move grains by far more within 50
 // steps. From a settled small cell, the same state stepped with and without reordering.
-TEST(ShearCell, ReorderingChangesOnlyLabelsAndRounding) {
-  const auto s = small_cell("L2");
+// With sub-steps the intruder and its partners also carry the last step's forces and their
+// partners' averaged forces into the next step: those must follow the relabelling too (a
+// reordering that left forces behind moved the sub-stepped particles by far more than rounding).
+void expect_reordering_changes_only_labels(const char* preset, int substeps) {
+  auto s = small_cell(preset);
+  s.intruder_substeps = substeps;
   ShearCell cell(s, 1);
   ASSERT_TRUE(cell.prepare(nullptr, {}).is_ok());
   ASSERT_TRUE(cell.shear(nullptr, {}, 200).is_ok());
@@ -217,6 +221,7 @@ TEST(ShearCell, ReorderingChangesOnlyLabelsAndRounding) {
   auto run = [&](bool reorder) {
     System t(st.p, s.length_m, s.width_m, law, cell.scene().dt_s, s.gravity_mps2, true);
     t.set_reorder(reorder);
+    t.set_intruder_substeps(substeps);
     t.restore(st);
     for (int k = 0; k < 50; ++k) t.step();
     return t.particles();
@@ -227,13 +232,32 @@ TEST(ShearCell, ReorderingChangesOnlyLabelsAndRounding) {
     std::sort(v.begin(), v.end());
     return v;
   };
-  for (auto field : {&Particles::z, &Particles::x, &Particles::wx, &Particles::wy}) {
+  for (auto field :
+       {&Particles::z, &Particles::x, &Particles::vz, &Particles::wx, &Particles::wy}) {
     const auto sa = sorted(a.*field), sb = sorted(b.*field);
     double worst = 0, scale = 0;
     for (std::size_t i = 0; i < sa.size(); ++i)
       worst = std::max(worst, std::abs(sa[i] - sb[i])), scale = std::max(scale, std::abs(sa[i]));
-    EXPECT_LT(worst, 1e-9 * scale);
+    EXPECT_LT(worst, 1e-9 * scale) << preset << ", " << substeps << " sub-steps";
   }
+  // The intruder is one particle: its own state, found by role, compares directly.
+  auto intruder = [](const Particles& p) {
+    std::size_t i = 0;
+    while (p.role[i] != Role::kIntruder) ++i;
+    return i;
+  };
+  const std::size_t ia = intruder(a), ib = intruder(b);
+  for (auto field : {&Particles::x, &Particles::z, &Particles::vx, &Particles::vz})
+    EXPECT_NEAR((a.*field)[ia], (b.*field)[ib], 1e-9 * std::abs((a.*field)[ia]) + 1e-15)
+        << preset << ", " << substeps << " sub-steps";
+}
+
+TEST(ShearCell, ReorderingChangesOnlyLabelsAndRounding) {
+  expect_reordering_changes_only_labels("L2", 1);
+}
+
+TEST(ShearCell, ReorderingChangesOnlyLabelsAndRoundingWithSubSteps) {
+  expect_reordering_changes_only_labels("S1", 4);
 }
 
 // With several threads each one adds pair forces straight into the particles of its own range
