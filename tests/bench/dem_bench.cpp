@@ -2,12 +2,12 @@
 // preset, at several thread counts, and optionally the identical state written out for
 // LIGGGHTS and LAMMPS so that tests/bench/dem_vs_reference.sh can time them on the same
 // machine. Preparation uses springs no stiffer than the quick scale's (dt auto) to keep it
-// short; the state
-// is then sheared with the preset's own contact law and dt for a warm-up before timing.
+// short; the state is then sheared with the preset's own contact law and dt, first for
+// --relax-s (kept with --prepared), then for a warm-up before timing.
 //
 //   dem_bench [--preset L2] [--scale paper] [--threads 1,2] [--steps 2000] [--warmup 1000]
 //             [--reference-dir DIR] [--tile NX,NY] [--skin M] [--substeps N|auto]
-//             [--prepared FILE] [--wide on|off]
+//             [--prepared FILE] [--wide on|off] [--relax-s S]
 // --tile replicates the prepared cell NX x NY times along the periodic x and y (a cell NX*NY
 // times the volume, prepared in the time of one): the cost-per-particle-step curve. The
 // replicas start with an empty contact history, which a throughput figure does not notice.
@@ -19,6 +19,13 @@
 // leave it unchanged for the same preset, steps and thread count.
 // --wide off runs the pair loop's distance test one entry at a time where the CPU could take
 // four (AVX2): the same bits, for timing one against the other.
+// --relax-s S (default 0.06 s, simulated) is why the timed steps see a sheared bed, not a gas:
+// a bed settled on the soft springs overlaps about 100 times deeper than on the paper's, and
+// on those it pops up at the first step; its contacts fall from about 2 a particle to 0.03 and
+// take 35 to 40 ms of shear to come back (paper L2). The first two benchmark rounds timed the
+// first 1,000 to 4,000 steps after the switch: about 0.1 contacts a particle, where a bed settled
+// on the paper's springs shears with 2.6 (a step there costs 2.5 times as much). Each run prints
+// the contacts a particle at its start, the figure that says which bed it timed.
 // --prepared FILE keeps the prepared cell (before --skin and --tile) in FILE: the first run
 // writes it, later runs of the same preset and scale read it and skip the half-minute
 // preparation, so that paired A/B runs and callgrind's instruction counts see the same cell.
@@ -43,6 +50,25 @@
 using namespace segscale;
 
 namespace {
+
+// Pairs in contact a particle (every list entry whose spheres overlap, x and y periodic): which
+// bed a run timed (a gas of grains flying apart costs a fraction of a dense sheared one).
+double contacts_per_particle(const dem::System& s) {
+  const auto& p = s.particles();
+  const auto& nl = s.neighbors();
+  const double L = s.length(), W = s.width();
+  long long touching = 0;
+  for (std::size_t i = 0; i + 1 < nl.start.size(); ++i) {
+    for (auto k = nl.start[i]; k < nl.start[i + 1]; ++k) {
+      const auto j = std::size_t(nl.partner[std::size_t(k)]);
+      double dx = p.x[i] - p.x[j], dy = p.y[i] - p.y[j];
+      dx -= L * std::round(dx / L), dy -= W * std::round(dy / W);
+      const double dz = p.z[i] - p.z[j], rr = p.radius[i] + p.radius[j];
+      touching += dx * dx + dy * dy + dz * dz < rr * rr;
+    }
+  }
+  return p.size() ? 2.0 * double(touching) / double(p.size()) : 0;
+}
 
 // FNV-1a over the bytes of the particles' positions and velocities.
 std::uint64_t state_hash(const dem::Particles& p) {
@@ -175,6 +201,7 @@ void write_reference(const std::string& dir, const dem::ShearCell& cell, long lo
 int main(int argc, char** argv) {
   std::string preset = "L2", scale = "paper", threads_arg = "1,2", ref_dir;
   long long steps = 2000, warmup = 1000;
+  double relax_s = 0.06;
   double skin_override = 0;  // m; 0: ShearCell's rule
   int tile_x = 1, tile_y = 1;
   std::string substeps, prepared, wide = "on";
@@ -200,12 +227,18 @@ int main(int argc, char** argv) {
       prepared = v;
     else if (k == "--wide")
       wide = v;
+    else if (k == "--relax-s")
+      relax_s = std::atof(v.c_str());
     else if (k == "--tile")
       std::sscanf(v.c_str(), "%d,%d", &tile_x, &tile_y);
     else {
       std::cerr << "dem_bench: unknown option " << k << "\n";
       return 2;
     }
+  }
+  if (!(relax_s >= 0 && relax_s <= 10)) {
+    std::cerr << "dem_bench: --relax-s " << relax_s << ": 0 to 10 (simulated seconds)\n";
+    return 2;
   }
   if (wide != "on" && wide != "off") {
     std::cerr << "dem_bench: --wide " << wide << ": on or off\n";
@@ -229,7 +262,9 @@ int main(int argc, char** argv) {
   soft.kn_npm = std::min(soft.kn_npm, 8.1e3), soft.kt_npm = std::min(soft.kt_npm, 8.6e3);
   soft.dt_auto = true;
   soft.settle_s = 0.4;
-  const std::string tag = "dem_bench " + preset + "/" + scale;
+  char relax_tag[64];
+  std::snprintf(relax_tag, sizeof relax_tag, ", relaxed %g s", relax_s);
+  const std::string tag = "dem_bench " + preset + "/" + scale + relax_tag;
   dem::ShearCellState state;
   if (auto cached = prepared.empty() ? Result<dem::ShearCellState>(Status(Code::kNotFound, ""))
                                      : storage::read_snapshot(prepared, tag);
@@ -243,6 +278,19 @@ int main(int argc, char** argv) {
       return 4;
     }
     state = prep.snapshot();
+    // The preset's own springs and dt from here on: sheared for relax_s, until the bed that
+    // popped at the switch has settled back into a dense sheared flow (see --relax-s).
+    if (relax_s > 0) {
+      dem::ShearCell relax(scene, 2);
+      relax.restore(state);
+      const auto relax_steps = std::max(1LL, std::llround(relax_s / relax.scene().dt_s));
+      if (auto st = relax.shear(nullptr, {}, relax_steps); !st.is_ok()) {
+        std::cerr << "dem_bench: relaxation failed: " << st.message() << "\n";
+        return 4;
+      }
+      state = relax.snapshot();
+      state.outputs.samples.clear(), state.outputs.intruder.clear();  // the relaxation's own
+    }
     if (!prepared.empty()) {
       if (auto st = storage::write_snapshot(prepared, state, tag); !st.is_ok()) {
         std::cerr << "dem_bench: " << st.message() << "\n";
@@ -264,9 +312,9 @@ int main(int argc, char** argv) {
   const DemScene resolved = dem::ShearCell(scene, 1).scene();
   std::printf(
       "# %s/%s: %zu particles, dt = %.3g s, intruder sub-steps %d, %lld warm-up + %lld timed "
-      "steps; distance test %s\n",
+      "steps after %g s of relaxation; distance test %s\n",
       preset.c_str(), scale.c_str(), state.system.p.size(), resolved.dt_s,
-      resolved.intruder == Intruder::kNone ? 1 : resolved.intruder_substeps, warmup, steps,
+      resolved.intruder == Intruder::kNone ? 1 : resolved.intruder_substeps, warmup, steps, relax_s,
       four_wide ? "four entries at a time (AVX2)" : "one entry at a time");
   const long rss_before_kib = peak_rss_kib();  // the preparation's cell and the libraries
   std::printf("%-8s %-12s %-16s %-10s %-19s %s\n", "threads", "wall_s", "particle_steps/s",
@@ -279,6 +327,7 @@ int main(int argc, char** argv) {
       return 4;
     }
     if (!ref_dir.empty() && t == threads.front()) write_reference(ref_dir, cell, steps);
+    const double contacts = contacts_per_particle(cell.system());
     const long long r0 = cell.system().rebuilds();
     const auto ts0 = cell.system().thread_stats();
     const auto t0 = std::chrono::steady_clock::now();
@@ -293,6 +342,9 @@ int main(int argc, char** argv) {
                 double(cell.particle_count()) * steps / el, cell.system().rebuilds() - r0,
                 steps * resolved.dt_s / el,
                 static_cast<unsigned long long>(state_hash(cell.system().particles())));
+    // The same at every thread count (the same bits), so once.
+    if (t == threads.front())
+      std::printf("# the timed steps began with %.2f contacts a particle\n", contacts);
     if (ts.jobs > 0) {
       // Outside the jobs the stepping thread works alone (the rebuild's serial parts, the lid).
       std::printf(

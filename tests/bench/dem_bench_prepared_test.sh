@@ -5,12 +5,15 @@
 # that a thread count gives the same bits from run to run (the threads take ranges from each
 # other as each gets ahead; the result must not depend on who ran which), and that one and two
 # threads give the same bits (no result depends on the thread count: System::bounds_).
+# The relaxation on the preset's own springs is part of the kept cell (its tag names it, so a
+# run asking for another does not read it), and every run says how many contacts a particle its timed steps began
+# with (a settled bed under its lid has more than one; a popped one, far fewer).
 #   dem_bench_prepared_test.sh DEM_BENCH
 set -euo pipefail
 bench=$1
 work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
-args=(--scale quick --threads 1,2 --steps 60 --warmup 20 --prepared "$work/cell.snap")
+args=(--scale quick --threads 1,2 --steps 60 --warmup 20 --relax-s 0.002 --prepared "$work/cell.snap")
 "$bench" "${args[@]}" > "$work/first.txt"
 test -s "$work/cell.snap" || { echo "FAIL: --prepared wrote no file"; exit 1; }
 grep -q "prepared cell read" "$work/first.txt" && { echo "FAIL: first run claims a cache"; exit 1; }
@@ -24,5 +27,11 @@ echo "$a" | grep -qvE '^[12] [0-9a-f]{16}$' && { echo "FAIL: malformed hash line
 [ "$a" = "$b" ] || { printf 'FAIL: state differs between runs\n%s\n--\n%s\n' "$a" "$b"; exit 1; }
 [ "$(echo "$a" | awk '{ print $2 }' | sort -u | wc -l)" = 1 ] ||
   { printf 'FAIL: 1 and 2 threads end in different states\n%s\n' "$a"; exit 1; }
-echo "ok: $a" | tr '\n' ' '
+contacts=$(sed -n 's/^# the timed steps began with \([0-9.]*\) contacts a particle$/\1/p' "$work/second.txt")
+awk -v c="$contacts" 'BEGIN { exit !(c > 1) }' ||
+  { echo "FAIL: contacts a particle at the start '$contacts' (expected more than 1)"; exit 1; }
+# The kept cell names its relaxation (the tag a later run must match to read it).
+grep -aq "relaxed 0.002 s" "$work/cell.snap" ||
+  { echo "FAIL: the kept cell does not name its relaxation"; exit 1; }
+echo "ok: $a, $contacts contacts a particle" | tr '\n' ' '
 echo
