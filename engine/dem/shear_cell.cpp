@@ -186,7 +186,7 @@ ShearCell::ShearCell(const DemScene& scene, int threads)
                 scene_.gravity_mps2, true);
   threads_ = threads;
   sys_.set_threads(threads);
-  sys_.set_reorder(!std::getenv("SEGDBG_NOREORDER"));
+  sys_.set_reorder(true);
   sys_.set_intruder_substeps(scene_.intruder_substeps);  // a restored run needs it too
   sys_.set_skin(shear_cell_skin_m(scene_));
   const auto& p = sys_.particles();
