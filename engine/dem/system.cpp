@@ -153,6 +153,28 @@ SEGSCALE_SIMD_CLONES void batch_contacts(double* __restrict a, std::size_t n, co
 // comparison results.
 typedef double V4 __attribute__((vector_size(32)));
 typedef std::int64_t V4m __attribute__((vector_size(32)));
+typedef std::int32_t V4i __attribute__((vector_size(16)));
+
+// The four-wide distance test's left-pack: for a mask m of touching lanes (bit q: lane q),
+// those lanes in descending order (the order the list is walked), then don't-cares; and the
+// touched flags' four bytes for m.
+struct LanePack {
+  std::int64_t lanes[16][4];
+  std::int32_t lanes32[16][4];
+  std::uint32_t flag_bytes[16];
+};
+constexpr LanePack make_lane_pack() {
+  LanePack t{};
+  for (int m = 0; m < 16; ++m) {
+    int c = 0;
+    for (int q = 3; q >= 0; --q) {
+      if (m >> q & 1) t.lanes[m][c] = q, t.lanes32[m][c] = q, ++c;
+      if (m >> q & 1) t.flag_bytes[m] |= 1u << (8 * q);
+    }
+  }
+  return t;
+}
+alignas(64) constexpr LanePack kLanePack = make_lane_pack();
 
 // The distance test over list entries [k0, k) (owner[k] and partner[k] the pair), from the last
 // down (the pair loop runs the list backwards: see System::bounds_), appending each touching
@@ -163,9 +185,10 @@ typedef std::int64_t V4m __attribute__((vector_size(32)));
 // (System::pack_positions). kWide (AVX2 only: in SSE2 registers the same code ran 2.3x slower
 // than scalar): four entries at a time, one per lane, four particles' loads transposed into the
 // lanes' x, y, z and r. The arithmetic is the scalar test's, operation for operation (min_image
-// by the same comparisons and one subtraction or addition), so the same bits either way. Fewer
-// than one entry in ten touches in a sheared cell: a group with none that touches and none that
-// touched (and so may have a history to clear) costs no branch per entry.
+// by the same comparisons and one subtraction or addition), so the same bits either way. About
+// one entry in four touches in a dense sheared cell: a group with none that touches and none
+// that touched (and so may have a history to clear) is skipped whole, and the touching lanes of
+// any other are packed into the batch together, with no branch per lane.
 template <bool kTangential, bool kWide>
 [[gnu::always_inline]] inline std::int32_t find_touching_in(
     std::int32_t k0, std::int32_t k, const std::int32_t* __restrict owner,
@@ -226,9 +249,42 @@ template <bool kTangential, bool kWide>
     const V4m touch = r2 < rs * rs;
     std::uint32_t had = 0;
     if constexpr (kTangential) __builtin_memcpy(&had, touched + (k - 4), sizeof had);
-    if (__builtin_expect(((touch[0] | touch[1] | touch[2] | touch[3]) == 0) & (had == 0), 1))
-      continue;
-    for (int q = 3; q >= 0; --q) settle(k - 4 + q, dx[q], dy[q], dz[q], r2[q], touch[q] != 0);
+    const int m = int((touch[0] & 1) | (touch[1] & 2) | (touch[2] & 4) | (touch[3] & 8));
+    if (__builtin_expect((m == 0) & (had == 0), 1)) continue;
+    // settle()'s work for the four lanes with no branch per lane: the touching ones packed to
+    // the front of each vector (in settle()'s order) and stored at slot n, n += their count.
+    // In a dense sheared bed one entry in four touches (2.7 contacts a particle, paper L2), at
+    // random along the list: one lane at a time, settle()'s tests were mispredicted about
+    // that often, and the distance test took 2.3 times as long as in a dilute bed.
+    if constexpr (kTangential) {
+      const std::uint32_t now = kLanePack.flag_bytes[m];
+      if (__builtin_expect((had & ~now) != 0, 0)) {  // pairs that parted: their histories end
+        for (int q = 0; q < 4; ++q) {
+          if ((had >> (8 * q) & 0xff) != 0 && !(m >> q & 1)) {
+            const std::int32_t e = k - 4 + q;
+            hx[e] = hy[e] = hz[e] = 0;
+          }
+        }
+      }
+      if (had != now) __builtin_memcpy(touched + (k - 4), &now, sizeof now);
+    }
+    if (m == 0) continue;
+    V4m lanes;
+    V4i lanes32, own, par;
+    __builtin_memcpy(&lanes, kLanePack.lanes[m], sizeof lanes);
+    __builtin_memcpy(&lanes32, kLanePack.lanes32[m], sizeof lanes32);
+    __builtin_memcpy(&own, owner + (k - 4), sizeof own);
+    __builtin_memcpy(&par, partner + (k - 4), sizeof par);
+    const V4i ev = V4i{k - 4, k - 3, k - 2, k - 1};
+    auto put = [&](void* dst, const auto& v) { __builtin_memcpy(dst, &v, sizeof v); };
+    put(idx + n, __builtin_shuffle(ev, lanes32));
+    put(idx + S + n, __builtin_shuffle(own, lanes32));
+    put(idx + 2 * S + n, __builtin_shuffle(par, lanes32));
+    put(a + F::kDx * S + n, __builtin_shuffle(dx, lanes));
+    put(a + F::kDy * S + n, __builtin_shuffle(dy, lanes));
+    put(a + F::kDz * S + n, __builtin_shuffle(dz, lanes));
+    put(a + F::kR2 * S + n, __builtin_shuffle(r2, lanes));
+    n += std::size_t(__builtin_popcount(unsigned(m)));
   }
   // One at a time: every entry (not kWide), or the first ones and those while the batch has
   // room for fewer than four.
