@@ -186,9 +186,8 @@ alignas(64) constexpr LanePack kLanePack = make_lane_pack();
 // than scalar): four entries at a time, one per lane, four particles' loads transposed into the
 // lanes' x, y, z and r. The arithmetic is the scalar test's, operation for operation (min_image
 // by the same comparisons and one subtraction or addition), so the same bits either way. About
-// one entry in four touches in a dense sheared cell: a group with none that touches and none
-// that touched (and so may have a history to clear) is skipped whole, and the touching lanes of
-// any other are packed into the batch together, with no branch per lane.
+// one entry in four touches in a dense sheared cell: the touching lanes of a group are packed
+// into the batch together, with no branch per lane.
 template <bool kTangential, bool kWide>
 [[gnu::always_inline]] inline std::int32_t find_touching_in(
     std::int32_t k0, std::int32_t k, const std::int32_t* __restrict owner,
@@ -250,12 +249,14 @@ template <bool kTangential, bool kWide>
     std::uint32_t had = 0;
     if constexpr (kTangential) __builtin_memcpy(&had, touched + (k - 4), sizeof had);
     const int m = int((touch[0] & 1) | (touch[1] & 2) | (touch[2] & 4) | (touch[3] & 8));
-    if (__builtin_expect((m == 0) & (had == 0), 1)) continue;
-    // settle()'s work for the four lanes with no branch per lane: the touching ones packed to
-    // the front of each vector (in settle()'s order) and stored at slot n, n += their count.
-    // In a dense sheared bed one entry in four touches (2.7 contacts a particle, paper L2), at
-    // random along the list: one lane at a time, settle()'s tests were mispredicted about
-    // that often, and the distance test took 2.3 times as long as in a dilute bed.
+    // settle()'s work for the four lanes with no branch per lane, nor per group: the touching
+    // ones packed to the front of each vector (in settle()'s order) and stored at slot n, n +=
+    // their count. In a dense sheared bed one entry in four touches (2.7 contacts a particle,
+    // paper L2), at random along the list: one lane at a time, settle()'s tests were
+    // mispredicted about that often, and the distance test took 2.3 times as long as in a
+    // dilute bed; packed, one thread ran 10 % faster, and 10 % more without the test that
+    // skipped a group with no contact (3 in 10 groups here). In the popped, dilute bed (0.1
+    // contacts a particle) that test saved 13 %; a production run shears a dense bed.
     if constexpr (kTangential) {
       const std::uint32_t now = kLanePack.flag_bytes[m];
       if (__builtin_expect((had & ~now) != 0, 0)) {  // pairs that parted: their histories end
@@ -266,9 +267,8 @@ template <bool kTangential, bool kWide>
           }
         }
       }
-      if (had != now) __builtin_memcpy(touched + (k - 4), &now, sizeof now);
+      __builtin_memcpy(touched + (k - 4), &now, sizeof now);
     }
-    if (m == 0) continue;
     V4m lanes;
     V4i lanes32, own, par;
     __builtin_memcpy(&lanes, kLanePack.lanes[m], sizeof lanes);
