@@ -122,6 +122,9 @@ struct ContactBatch {
 #else
 #define SEGSCALE_SIMD_CLONES
 #endif
+#ifdef SEGSCALE_X86_MULTIVERSION
+#include <immintrin.h>  // the four-wide distance test's lane mask (find_touching_wide)
+#endif
 
 // The contact law over a batch's n pairs: forces, torque factors and updated histories into
 // the batch's own arrays, and each pair's overlap as a fraction of its smaller diameter. The
@@ -182,13 +185,12 @@ alignas(64) constexpr LanePack kLanePack = make_lane_pack();
 // separated pair's tangential history is zeroed. Returns the entry it stopped before (k0 when
 // it finished).
 // Each particle's x, y, z and radius come from one line of the packed copy
-// (System::pack_positions). kWide (AVX2 only: in SSE2 registers the same code ran 2.3x slower
-// than scalar): four entries at a time, one per lane, four particles' loads transposed into the
-// lanes' x, y, z and r. The arithmetic is the scalar test's, operation for operation (min_image
-// by the same comparisons and one subtraction or addition), so the same bits either way. About
-// one entry in four touches in a dense sheared cell: the touching lanes of a group are packed
-// into the batch together, with no branch per lane.
-template <bool kTangential, bool kWide>
+// (System::pack_positions). With AVX2, find_touching_wide takes the entries four at a time
+// first; its arithmetic is this loop's, operation for operation (min_image by the same
+// comparisons and one subtraction or addition), so the same bits either way. About one entry
+// in four touches in a dense sheared cell: the touching lanes of a group are packed into the
+// batch together, with no branch per lane.
+template <bool kTangential>
 [[gnu::always_inline]] inline std::int32_t find_touching_in(
     std::int32_t k0, std::int32_t k, const std::int32_t* __restrict owner,
     const std::int32_t* __restrict partner, const double* __restrict xyzr, double L, double W,
@@ -216,6 +218,37 @@ template <bool kTangential, bool kWide>
     a[F::kR2 * S + n] = r2;
     ++n;
   };
+  // One at a time: every entry (without AVX2), or those find_touching_wide left: the first
+  // ones and those while the batch has room for fewer than four.
+  for (; k > k0 && n < S; --k) {
+    const std::int32_t e = k - 1;
+    const double* pi = xyzr + 4 * std::size_t(owner[e]);
+    const double* pj = xyzr + 4 * std::size_t(partner[e]);
+    const double dx = min_image(pi[0] - pj[0], L), dy = min_image(pi[1] - pj[1], W);
+    const double dz = pi[2] - pj[2], rs = pi[3] + pj[3];
+    const double r2 = dx * dx + dy * dy + dz * dz;
+    settle(e, dx, dy, dz, r2, r2 < rs * rs);
+  }
+  n_io = n;
+  return k;
+}
+
+#ifdef SEGSCALE_X86_MULTIVERSION
+// The four-wide part of find_touching_in (AVX2 only: in SSE2 registers the same code ran 2.3x
+// slower than scalar): groups of four entries, one per lane, four particles' loads transposed
+// into the lanes' x, y, z and r, while the batch has room for four; the scalar loop finishes.
+// A function of its own with the AVX2 target, so that it may use the AVX2 instructions GCC's
+// vector extensions do not reach (a lane mask in one instruction, not eight).
+template <bool kTangential>
+[[gnu::target("avx2"), gnu::always_inline]] inline std::int32_t find_touching_wide(
+    std::int32_t k0, std::int32_t k, const std::int32_t* __restrict owner,
+    const std::int32_t* __restrict partner, const double* __restrict xyzr, double L, double W,
+    double* __restrict hx, double* __restrict hy, double* __restrict hz,
+    std::uint8_t* __restrict touched, double* __restrict a, std::int32_t* __restrict idx,
+    std::size_t& n_io) {
+  using F = ContactBatch;
+  constexpr std::size_t S = F::kSize;
+  std::size_t n = n_io;
   // (Lambdas take and give vectors by reference: by value they would change the baseline
   // build's calling convention, which GCC warns of.)
   auto load4 = [xyzr](std::int32_t q, V4& v) {
@@ -236,7 +269,7 @@ template <bool kTangential, bool kWide>
     const V4 h = V4{} + 0.5 * box;
     d = d > h ? d - box : (d < -h ? d + box : d);
   };
-  for (; kWide && k - 4 >= k0 && n + 4 <= S; k -= 4) {
+  for (; k - 4 >= k0 && n + 4 <= S; k -= 4) {
     V4 xi, yi, zi, ri, xj, yj, zj, rj;
     transpose(owner + (k - 4), xi, yi, zi, ri);
     transpose(partner + (k - 4), xj, yj, zj, rj);
@@ -248,7 +281,7 @@ template <bool kTangential, bool kWide>
     const V4m touch = r2 < rs * rs;
     std::uint32_t had = 0;
     if constexpr (kTangential) __builtin_memcpy(&had, touched + (k - 4), sizeof had);
-    const int m = int((touch[0] & 1) | (touch[1] & 2) | (touch[2] & 4) | (touch[3] & 8));
+    const int m = _mm256_movemask_pd(reinterpret_cast<__m256d>(touch));
     // settle()'s work for the four lanes with no branch per lane, nor per group: the touching
     // ones packed to the front of each vector (in settle()'s order) and stored at slot n, n +=
     // their count. In a dense sheared bed one entry in four touches (2.7 contacts a particle,
@@ -286,20 +319,10 @@ template <bool kTangential, bool kWide>
     put(a + F::kR2 * S + n, __builtin_shuffle(r2, lanes));
     n += std::size_t(__builtin_popcount(unsigned(m)));
   }
-  // One at a time: every entry (not kWide), or the first ones and those while the batch has
-  // room for fewer than four.
-  for (; k > k0 && n < S; --k) {
-    const std::int32_t e = k - 1;
-    const double* pi = xyzr + 4 * std::size_t(owner[e]);
-    const double* pj = xyzr + 4 * std::size_t(partner[e]);
-    const double dx = min_image(pi[0] - pj[0], L), dy = min_image(pi[1] - pj[1], W);
-    const double dz = pi[2] - pj[2], rs = pi[3] + pj[3];
-    const double r2 = dx * dx + dy * dy + dz * dz;
-    settle(e, dx, dy, dz, r2, r2 < rs * rs);
-  }
   n_io = n;
   return k;
 }
+#endif
 
 std::atomic<bool> wide_distance_test{true};  // set_wide_distance_test()
 
@@ -307,21 +330,27 @@ std::atomic<bool> wide_distance_test{true};  // set_wide_distance_test()
 // at a time. Not under ThreadSanitizer (see SEGSCALE_SIMD_CLONES) nor on other compilers and
 // CPUs: the scalar loop there.
 #ifdef SEGSCALE_X86_MULTIVERSION
-template <bool kTangential, class... A>
-[[gnu::target("avx2")]] std::int32_t find_touching_avx2(A&&... args) {
-  return find_touching_in<kTangential, true>(std::forward<A>(args)...);
+template <bool kTangential>
+[[gnu::target("avx2")]] std::int32_t find_touching_avx2(
+    std::int32_t k0, std::int32_t k, const std::int32_t* owner, const std::int32_t* partner,
+    const double* xyzr, double L, double W, double* hx, double* hy, double* hz,
+    std::uint8_t* touched, double* a, std::int32_t* idx, std::size_t& n) {
+  k = find_touching_wide<kTangential>(k0, k, owner, partner, xyzr, L, W, hx, hy, hz, touched, a,
+                                      idx, n);
+  return find_touching_in<kTangential>(k0, k, owner, partner, xyzr, L, W, hx, hy, hz, touched, a,
+                                       idx, n);
 }
 template <bool kTangential, class... A>
 std::int32_t find_touching(A&&... args) {
   static const bool avx2 = __builtin_cpu_supports("avx2");
   if (avx2 && wide_distance_test.load(std::memory_order_relaxed))
     return find_touching_avx2<kTangential>(std::forward<A>(args)...);
-  return find_touching_in<kTangential, false>(std::forward<A>(args)...);
+  return find_touching_in<kTangential>(std::forward<A>(args)...);
 }
 #else
 template <bool kTangential, class... A>
 std::int32_t find_touching(A&&... args) {
-  return find_touching_in<kTangential, false>(std::forward<A>(args)...);
+  return find_touching_in<kTangential>(std::forward<A>(args)...);
 }
 #endif
 
