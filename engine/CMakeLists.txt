@@ -29,4 +29,7 @@ target_link_libraries(segscale_engine PUBLIC Eigen3::Eigen Threads::Threads
 # and will not vectorise it. -fno-trapping-math: it may then compute a division or square root
 # whose result a select discards (the branch-free contact law), which if-conversion needs.
 # Neither changes a value: IEEE rounding, signed zeros, NaN and infinities all stay as they are.
-target_compile_options(segscale_engine PRIVATE -fno-math-errno -fno-trapping-math)
+# -ffp-contract=off: no fused multiply-adds (GCC's default fuses them wherever the target has
+# them: the AVX-512 clones of the vector loops, a SEGSCALE_NATIVE build); they round once where
+# a multiply and an add round twice, and a run must give the same bits on every x86-64 CPU.
+target_compile_options(segscale_engine PRIVATE -fno-math-errno -fno-trapping-math -ffp-contract=off)

@@ -110,15 +110,18 @@ struct ContactBatch {
   double* operator[](Field f) const { return base + f * kSize; }
 };
 
-// On x86-64 the batch loop is compiled twice, for the baseline (SSE2, two contacts per
-// instruction) and for AVX2 (four), and the loader picks the one the CPU runs (an ifunc), so a
-// portable build still uses the wider registers: 5 % on the paper cell here. Not FMA: fused
-// multiply-adds round differently, and a run must give the same bits on every x86-64 machine.
+// On x86-64 the batch loop is compiled three times, for the baseline (SSE2, two contacts per
+// instruction), AVX2 (four) and AVX-512F (eight), and the loader picks the one the CPU runs (an
+// ifunc), so a portable build still uses the wider registers: AVX2 5 % on the paper cell (AMD
+// EPYC VM), AVX-512F 2 % more in the dense sheared bed (Intel Xeon VM, 14 paired rounds, 9
+// won). Not FMA (-ffp-contract=off, engine/CMakeLists.txt): fused multiply-adds round
+// differently, and a run must give the same bits on every x86-64 machine (the AVX-512F
+// clones end in the AVX2 ones' state hash).
 // Not under ThreadSanitizer, whose runtime is not set up yet when the loader runs the
 // resolver (it crashed there).
 #if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__) && !defined(__SANITIZE_THREAD__)
 #define SEGSCALE_X86_MULTIVERSION 1  // also the distance test's own choice (find_touching)
-#define SEGSCALE_SIMD_CLONES [[gnu::target_clones("avx2", "default")]]
+#define SEGSCALE_SIMD_CLONES [[gnu::target_clones("avx512f", "avx2", "default")]]
 #else
 #define SEGSCALE_SIMD_CLONES
 #endif
