@@ -7,6 +7,9 @@
 #include <limits>
 #include <numbers>
 #include <utility>
+#if defined(__x86_64__) && defined(__GNUC__)
+#include <immintrin.h>  // the four-wide distance test's lane mask (find_touching_wide)
+#endif
 
 #include "engine/dem/contact/normal.h"
 #include "engine/dem/geometry.h"
@@ -124,9 +127,6 @@ struct ContactBatch {
 #define SEGSCALE_SIMD_CLONES [[gnu::target_clones("avx512f", "avx2", "default")]]
 #else
 #define SEGSCALE_SIMD_CLONES
-#endif
-#ifdef SEGSCALE_X86_MULTIVERSION
-#include <immintrin.h>  // the four-wide distance test's lane mask (find_touching_wide)
 #endif
 
 // The contact law over a batch's n pairs: forces, torque factors and updated histories into

@@ -7,8 +7,9 @@
 # The stability check refuses the paper's S1..S4 at dt = 1e-6 s because of the intruder's
 # contacts alone. Two ways to run them: the whole cell at the dt the check recommends
 # (dt_s: auto), or the bulk at 1e-6 s with the intruder and its contacts on sub-steps
-# (intruder_substeps: auto). Same prepared state, same machine, one invocation; the figure that
-# compares them is simulated seconds per wall-clock second.
+# (intruder_substeps: auto). The same soft preparation, each relaxed on its own scheme
+# (dem_bench --relax-s), same machine, one invocation; the figure that compares them is
+# simulated seconds per wall-clock second.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 preset=${1:-S1}
