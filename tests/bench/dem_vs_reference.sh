@@ -8,8 +8,10 @@
 #   DEM_BENCH=build-native/dem_bench bash tests/bench/dem_vs_reference.sh   (another build, e.g.
 #   SEGSCALE_BUILD_DIR=build-native SEGSCALE_NATIVE=ON bash deploy/setup.sh)
 #
-# segscale prepares the cell (springs at most as stiff as the quick scale, preparation only), shears it with the
-# preset's own law and dt for 1000 warm-up steps, times STEPS steps at 1 and 2 threads, and
+# segscale prepares the cell (springs at most as stiff as the quick scale, preparation only),
+# shears it with the preset's own law and dt for 0.06 s (dem_bench --relax-s: the soft-settled
+# bed pops on the stiff springs and needs that long to shear densely again) and 1000 warm-up
+# steps, times STEPS steps at 1 and 2 threads, and
 # writes that state for LIGGGHTS (pair gran model hooke/stiffness tangential history,
 # limitForce on) and LAMMPS (pair gran/hooke/history), which then run the same STEPS steps on
 # one core. Differences in the references' scene, stated so the ratio is read fairly: their lid
