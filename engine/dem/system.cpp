@@ -174,8 +174,9 @@ constexpr LanePack make_lane_pack() {
   for (int m = 0; m < 16; ++m) {
     int c = 0;
     for (int q = 3; q >= 0; --q) {
-      if (m >> q & 1) t.lanes[m][c] = q, t.lanes32[m][c] = q, ++c;
-      if (m >> q & 1) t.flag_bytes[m] |= 1u << (8 * q);
+      if (!(m >> q & 1)) continue;
+      t.lanes[m][c] = q, t.lanes32[m][c] = q, ++c;
+      t.flag_bytes[m] |= 1u << (8 * q);
     }
   }
   return t;

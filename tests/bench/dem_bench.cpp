@@ -22,7 +22,7 @@
 // --relax-s S (default 0.06 s, simulated) is why the timed steps see a sheared bed, not a gas:
 // a bed settled on the soft springs overlaps about 100 times deeper than on the paper's, and
 // on those it pops up at the first step; its contacts fall from about 2 a particle to 0.03 and
-// take 35 to 40 ms of shear to come back (paper L2). The first two benchmark rounds timed the
+// take 35 to 40 ms of shear to come back (paper L2). The first twelve benchmark rounds timed the
 // first 1,000 to 4,000 steps after the switch: about 0.1 contacts a particle, where a bed settled
 // on the paper's springs shears with 2.6 (a step there costs 2.5 times as much). Each run prints
 // the contacts a particle at its start, the figure that says which bed it timed.
@@ -51,8 +51,9 @@ using namespace segscale;
 
 namespace {
 
-// Pairs in contact a particle (every list entry whose spheres overlap, x and y periodic): which
-// bed a run timed (a gas of grains flying apart costs a fraction of a dense sheared one).
+// Contacts a particle (each list entry whose spheres overlap, x and y periodic, counted for both
+// its particles): which bed a run timed (a gas of grains flying apart costs a fraction of a
+// dense sheared one).
 double contacts_per_particle(const dem::System& s) {
   const auto& p = s.particles();
   const auto& nl = s.neighbors();
@@ -327,7 +328,8 @@ int main(int argc, char** argv) {
       return 4;
     }
     if (!ref_dir.empty() && t == threads.front()) write_reference(ref_dir, cell, steps);
-    const double contacts = contacts_per_particle(cell.system());
+    // The same at every thread count (the same bits), so counted and printed once.
+    const double contacts = t == threads.front() ? contacts_per_particle(cell.system()) : 0;
     const long long r0 = cell.system().rebuilds();
     const auto ts0 = cell.system().thread_stats();
     const auto t0 = std::chrono::steady_clock::now();
@@ -342,7 +344,6 @@ int main(int argc, char** argv) {
                 double(cell.particle_count()) * steps / el, cell.system().rebuilds() - r0,
                 steps * resolved.dt_s / el,
                 static_cast<unsigned long long>(state_hash(cell.system().particles())));
-    // The same at every thread count (the same bits), so once.
     if (t == threads.front())
       std::printf("# the timed steps began with %.2f contacts a particle\n", contacts);
     if (ts.jobs > 0) {
