@@ -130,7 +130,7 @@ struct ContactBatch {
 #endif
 
 // The contact law over a batch's n pairs: forces, torque factors and updated histories into
-// the batch's own arrays, and each pair's overlap as a fraction of its smaller diameter. The
+// the batch's own arrays, and each pair's overlap in metres (see overlap_record). The
 // damping rule is a template argument: a run-time choice inside the loop stops GCC 12
 // vectorising it.
 template <bool kTangential, bool kPerEffectiveMass>
@@ -151,8 +151,28 @@ SEGSCALE_SIMD_CLONES void batch_contacts(double* __restrict a, std::size_t n, co
                                a[F::kHz * S + q], f, c);
     a[F::kFx * S + q] = f[0], a[F::kFy * S + q] = f[1], a[F::kFz * S + q] = f[2];
     a[F::kCx * S + q] = c[0], a[F::kCy * S + q] = c[1], a[F::kCz * S + q] = c[2];
-    a[F::kOverlap * S + q] = (ri + rj - r) / (2 * std::min(ri, rj));
+    a[F::kOverlap * S + q] = ri + rj - r;
   }
+}
+
+// The largest of mo and a batch's overlaps as fractions of their pairs' smaller diameters (the
+// blow-up guard's figure), bit for bit. The law is bound by the divider (eight divisions and
+// three square roots a contact, one division per lane per cycle or two): the fraction's own
+// division cost it 8 % of its time (TSC timers, paper L2). Here a vectorised test, by
+// multiplication, finds whether any pair could beat mo; only then are the fractions divided,
+// which is once or twice a step once mo has grown. The test is conservative: a quotient above
+// mo means ov > mo d (1 - 2^-53), and mo d (1 - 1e-12) rounds below that.
+SEGSCALE_SIMD_CLONES double overlap_record(const double* __restrict a, std::size_t n, double mo) {
+  using F = ContactBatch;
+  constexpr std::size_t S = F::kSize;
+  const double* ov = a + F::kOverlap * S;
+  const double *ri = a + F::kRi * S, *rj = a + F::kRj * S;
+  const double t = mo * (1 - 1e-12);
+  long beats = 0;  // an integer or-reduction, which GCC vectorises (a max of doubles it does not)
+  for (std::size_t q = 0; q < n; ++q) beats |= ov[q] > t * (2 * std::min(ri[q], rj[q]));
+  if (beats == 0) return mo;
+  for (std::size_t q = 0; q < n; ++q) mo = std::max(mo, ov[q] / (2 * std::min(ri[q], rj[q])));
+  return mo;
 }
 
 // Four doubles in one register (two SSE2 registers in the baseline build), and its lanes'
@@ -1458,6 +1478,7 @@ void System::compute_forces(PlaneForces* planes, double kick_h, bool drift_next)
         batch_contacts<kTangential, true>(a.base, n, law_, dt);
       else
         batch_contacts<kTangential, false>(a.base, n, law_, dt);
+      if constexpr (!kGhost) mo = overlap_record(a.base, n, mo);
       for (std::size_t q = 0; q < n; ++q) {
         const auto i = std::size_t(a.i[q]), j = std::size_t(a.j[q]);
         const double ri = a[F::kRi][q], rj = a[F::kRj][q];
@@ -1468,7 +1489,6 @@ void System::compute_forces(PlaneForces* planes, double kick_h, bool drift_next)
           hx[k] = a[F::kHx][q], hy[k] = a[F::kHy][q], hz[k] = a[F::kHz][q];
         }
         if constexpr (!kGhost) {
-          mo = std::max(mo, a[F::kOverlap][q]);
           if constexpr (kTangential) tx[i] += ri * cx, ty[i] += ri * cy, tz[i] += ri * cz;
           fx[i] += fxi, fy[i] += fyi, fz[i] += fzi;
           const double zi = xyzr[4 * i + 2], zj = xyzr[4 * j + 2];
