@@ -75,7 +75,8 @@ template <bool kTangential>
   if constexpr (kTangential) {
     const Vec3 vt{vrx - vn * nrm.x, vry - vn * nrm.y, vrz - vn * nrm.z};
     Vec3 xi_t{hx, hy, hz};
-    const Vec3 ft = tangential_force_n(xi_t, nrm, vt, dt, law.kt_npm, ct, law.friction, fn);
+    const Vec3 ft =
+        tangential_force_n(xi_t, nrm, vt, dt, law.kt_npm, 1.0 / law.kt_npm, ct, law.friction, fn);
     hx = xi_t.x, hy = xi_t.y, hz = xi_t.z;
     f[0] += ft.x, f[1] += ft.y, f[2] += ft.z;
     // Torque r x F with the contact point at -ri n from i and +rj n from j (force -F_t): both

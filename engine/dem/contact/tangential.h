@@ -20,11 +20,13 @@ inline double dot(const Vec3& a, const Vec3& b) {
 // Updates xi (m) in place and returns the tangential force on particle i, N.
 //   n: unit normal from j to i; vt: tangential relative velocity of i's contact point (m/s);
 //   fn: normal force magnitude (N); c_t: tangential dashpot (kg/s, m_eff included if needed).
+//   inv_kt: 1 / kt_npm, by which the sliding stretch is multiplied: its three divisions were
+//   16 % of the pair loop's contact law (bound by the divider; TSC timers, paper L2).
 // Written without branches (each case computed on safe operands, then selected; a factor of
 // exactly 1 where a case does not apply, which leaves the value bit for bit) so that the pair
 // loop's batches vectorise (GCC will not vectorise a loop with a branch left in it).
 inline Vec3 tangential_force_n(Vec3& xi, const Vec3& n, const Vec3& vt, double dt_s, double kt_npm,
-                               double c_t, double mu, double fn) {
+                               double inv_kt, double c_t, double mu, double fn) {
   const double len0_sq = dot(xi, xi);
   const double xn = dot(xi, n);
   xi = {xi.x - xn * n.x, xi.y - xn * n.y, xi.z - xn * n.z};
@@ -41,8 +43,8 @@ inline Vec3 tangential_force_n(Vec3& xi, const Vec3& n, const Vec3& vt, double d
   const double s = slide ? cap_scale : 1.0;
   ft = {ft.x * s, ft.y * s, ft.z * s};
   // Sliding: the spring stretch that, with the dashpot, gives exactly the capped force.
-  const Vec3 xi_slip{-(ft.x + c_t * vt.x) / kt_npm, -(ft.y + c_t * vt.y) / kt_npm,
-                     -(ft.z + c_t * vt.z) / kt_npm};
+  const Vec3 xi_slip{-(ft.x + c_t * vt.x) * inv_kt, -(ft.y + c_t * vt.y) * inv_kt,
+                     -(ft.z + c_t * vt.z) * inv_kt};
   xi = {slide ? xi_slip.x : xi.x, slide ? xi_slip.y : xi.y, slide ? xi_slip.z : xi.z};
   return ft;
 }
