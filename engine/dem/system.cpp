@@ -114,6 +114,36 @@ struct ContactBatch {
   double* operator[](Field f) const { return base + f * kSize; }
 };
 
+// A batch's n pairs' forces and torques added to their particles, in the batch's order (the
+// sums are then those of a loop that does everything per pair): i gets f and ri c, j gets -f
+// and rj c. j's only where the batch holds ghosts (kGhost: i is another range's) or j is
+// within [b, b + own); else j's range adds it, as its ghost. A function of its own, with the
+// arrays as __restrict parameters and the histories written back by a loop of their own:
+// inside the pair loop's lambda GCC kept the force arrays' addresses on the stack and loaded
+// them again for every contact (12 of its 40 loads).
+template <bool kTangential, bool kGhost>
+[[gnu::noinline]] void scatter_forces(const ContactBatch& a, std::size_t n, std::size_t b,
+                                      std::size_t own, double* __restrict fx, double* __restrict fy,
+                                      double* __restrict fz, double* __restrict tx,
+                                      double* __restrict ty, double* __restrict tz) {
+  using F = ContactBatch;
+  const std::int32_t *ii = a.i, *jj = a.j;
+  for (std::size_t q = 0; q < n; ++q) {
+    const auto i = std::size_t(ii[q]), j = std::size_t(jj[q]);
+    const double ri = a[F::kRi][q], rj = a[F::kRj][q];
+    const double fxi = a[F::kFx][q], fyi = a[F::kFy][q], fzi = a[F::kFz][q];
+    const double cx = a[F::kCx][q], cy = a[F::kCy][q], cz = a[F::kCz][q];
+    if constexpr (!kGhost) {
+      if constexpr (kTangential) tx[i] += ri * cx, ty[i] += ri * cy, tz[i] += ri * cz;
+      fx[i] += fxi, fy[i] += fyi, fz[i] += fzi;
+    }
+    if (kGhost || j - b < own) {
+      fx[j] -= fxi, fy[j] -= fyi, fz[j] -= fzi;
+      if constexpr (kTangential) tx[j] += rj * cx, ty[j] += rj * cy, tz[j] += rj * cz;
+    }
+  }
+}
+
 // On x86-64 the batch loop is compiled three times, for the baseline (SSE2, two contacts per
 // instruction), AVX2 (four) and AVX-512F (eight), and the loader picks the one the CPU runs (an
 // ifunc), so a portable build still uses the wider registers: AVX2 5 % on the paper cell (AMD
@@ -1480,28 +1510,22 @@ void System::compute_forces(PlaneForces* planes, double kick_h, bool drift_next)
       else
         batch_contacts<kTangential, false>(a.base, n, law_, dt);
       if constexpr (!kGhost) mo = overlap_record(a.base, n, mo);
-      for (std::size_t q = 0; q < n; ++q) {
-        const auto i = std::size_t(a.i[q]), j = std::size_t(a.j[q]);
-        const double ri = a[F::kRi][q], rj = a[F::kRj][q];
-        const double fxi = a[F::kFx][q], fyi = a[F::kFy][q], fzi = a[F::kFz][q];
-        const double cx = a[F::kCx][q], cy = a[F::kCy][q], cz = a[F::kCz][q];
-        if constexpr (kTangential) {
+      if constexpr (kTangential) {
+        for (std::size_t q = 0; q < n; ++q) {
           const auto k = a.k[q];
           hx[k] = a[F::kHx][q], hy[k] = a[F::kHy][q], hz[k] = a[F::kHz][q];
         }
-        if constexpr (!kGhost) {
-          if constexpr (kTangential) tx[i] += ri * cx, ty[i] += ri * cy, tz[i] += ri * cz;
-          fx[i] += fxi, fy[i] += fyi, fz[i] += fzi;
-          const double zi = xyzr[4 * i + 2], zj = xyzr[4 * j + 2];
-          if (np && t == nt - 1) {
-            add_to_planes(*planes, planes->fx_n.data(), planes->fz_n.data(), zi, zj, fxi, fzi);
-          } else if (np) {
-            plane_rec.push_back({zi, zj, fxi, fzi});
-          }
-        }
-        if (kGhost || j - b < own) {  // else j's range adds it, as its ghost
-          fx[j] -= fxi, fy[j] -= fyi, fz[j] -= fzi;
-          if constexpr (kTangential) tx[j] += rj * cx, ty[j] += rj * cy, tz[j] += rj * cz;
+      }
+      scatter_forces<kTangential, decltype(kGhost)::value>(a, n, b, own, fx, fy, fz, tx, ty, tz);
+      // The stress profile's planes (sampled steps only), in the batch's order.
+      for (std::size_t q = 0; q < n && np && !kGhost; ++q) {
+        const auto i = std::size_t(a.i[q]), j = std::size_t(a.j[q]);
+        const double zi = xyzr[4 * i + 2], zj = xyzr[4 * j + 2];
+        const double fxi = a[F::kFx][q], fzi = a[F::kFz][q];
+        if (t == nt - 1) {
+          add_to_planes(*planes, planes->fx_n.data(), planes->fz_n.data(), zi, zj, fxi, fzi);
+        } else {
+          plane_rec.push_back({zi, zj, fxi, fzi});
         }
       }
     };
