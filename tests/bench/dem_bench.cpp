@@ -7,10 +7,14 @@
 //
 //   dem_bench [--preset L2] [--scale paper] [--threads 1,2] [--steps 2000] [--warmup 1000]
 //             [--reference-dir DIR] [--tile NX,NY] [--skin M] [--substeps N|auto]
-//             [--prepared FILE] [--wide on|off] [--relax-s S]
+//             [--prepared FILE] [--wide on|off] [--relax-s S] [--length-m M]
 // --tile replicates the prepared cell NX x NY times along the periodic x and y (a cell NX*NY
 // times the volume, prepared in the time of one): the cost-per-particle-step curve. The
 // replicas start with an empty contact history, which a throughput figure does not notice.
+// --length-m sets the cell's streamwise length (the preset's physics in a shorter or longer
+// cell): the quick scale's 12 mm with the paper's springs and dt is the small end of the
+// cost-per-particle-step curve, the quick scale itself being other physics (springs 100 times
+// softer, dt 11 times longer: more contacts a particle and a rebuild every 20 steps).
 // --substeps sub-steps the intruder (multiple time stepping) instead of lowering the whole
 // cell's dt where the stability check refuses the preset's dt. Each line also gives simulated
 // seconds per wall-clock second, the figure that compares runs at different dt.
@@ -204,6 +208,7 @@ int main(int argc, char** argv) {
   long long steps = 2000, warmup = 1000;
   double relax_s = 0.06;
   double skin_override = 0;  // m; 0: ShearCell's rule
+  double length_m = 0;       // 0: the preset's
   int tile_x = 1, tile_y = 1;
   std::string substeps, prepared, wide = "on";
   for (int i = 1; i + 1 < argc; i += 2) {
@@ -230,6 +235,8 @@ int main(int argc, char** argv) {
       wide = v;
     else if (k == "--relax-s")
       relax_s = std::atof(v.c_str());
+    else if (k == "--length-m")
+      length_m = std::atof(v.c_str());
     else if (k == "--tile")
       std::sscanf(v.c_str(), "%d,%d", &tile_x, &tile_y);
     else {
@@ -252,6 +259,13 @@ int main(int argc, char** argv) {
     return 2;
   }
   DemScene scene = scene_r.value();
+  if (length_m != 0) {
+    scene.length_m = length_m;
+    if (const auto problems = validate(scene); !problems.empty()) {
+      std::cerr << "dem_bench: --length-m " << length_m << ": " << problems.front().message << "\n";
+      return 2;
+    }
+  }
   if (substeps == "auto")
     scene.intruder_substeps_auto = true;
   else if (!substeps.empty())
@@ -265,7 +279,9 @@ int main(int argc, char** argv) {
   soft.settle_s = 0.4;
   char relax_tag[64];
   std::snprintf(relax_tag, sizeof relax_tag, ", relaxed %g s", relax_s);
-  const std::string tag = "dem_bench " + preset + "/" + scale + relax_tag;
+  char length_tag[64] = "";
+  if (length_m != 0) std::snprintf(length_tag, sizeof length_tag, ", %g m long", length_m);
+  const std::string tag = "dem_bench " + preset + "/" + scale + length_tag + relax_tag;
   dem::ShearCellState state;
   if (auto cached = prepared.empty() ? Result<dem::ShearCellState>(Status(Code::kNotFound, ""))
                                      : storage::read_snapshot(prepared, tag);

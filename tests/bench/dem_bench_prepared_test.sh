@@ -8,6 +8,8 @@
 # The relaxation on the preset's own springs is part of the kept cell (its tag names it, so a
 # run asking for another does not read it), and every run says how many contacts a particle its timed steps began
 # with (a settled bed under its lid has more than one; a popped one, far fewer).
+# --length-m (the cost curve's small cell) makes a shorter cell, kept under its own tag, and
+# refuses a length the scene's validation refuses (exit 2, naming the field).
 #   dem_bench_prepared_test.sh DEM_BENCH
 set -euo pipefail
 bench=$1
@@ -33,5 +35,18 @@ awk -v c="$contacts" 'BEGIN { exit !(c > 1) }' ||
 # The kept cell names its relaxation (the tag a later run must match to read it).
 grep -aq "relaxed 0.002 s" "$work/cell.snap" ||
   { echo "FAIL: the kept cell does not name its relaxation"; exit 1; }
-echo "ok: $a, $contacts contacts a particle" | tr '\n' ' '
+particles() { sed -n 's/^# [^:]*: \([0-9]*\) particles.*/\1/p' "$1"; }
+"$bench" "${args[@]}" --threads 1 --length-m 0.008 > "$work/short.txt"
+n_full=$(particles "$work/second.txt") n_short=$(particles "$work/short.txt")
+awk -v a="$n_short" -v b="$n_full" 'BEGIN { exit !(a > 0.5 * b && a < 0.8 * b) }' ||
+  { echo "FAIL: an 8 mm cell has $n_short particles against $n_full in 12 mm (expected 2/3)"; exit 1; }
+grep -aq "0.008 m long" "$work/cell.snap" ||
+  { echo "FAIL: the kept short cell does not name its length"; exit 1; }
+set +e
+"$bench" --length-m -0.01 --steps 1 2> "$work/bad.txt"
+rc=$?
+set -e
+[ "$rc" = 2 ] && grep -q "length_m" "$work/bad.txt" ||
+  { echo "FAIL: --length-m -0.01 gave exit $rc: $(cat "$work/bad.txt")"; exit 1; }
+echo "ok: $a, $contacts contacts a particle, $n_short particles in 8 mm" | tr '\n' ' '
 echo

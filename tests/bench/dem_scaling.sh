@@ -1,8 +1,11 @@
 #!/usr/bin/env bash
-# Cost per particle-step against cell size (benchmark, prints figures, asserts nothing): the
-# quick L2 cell, the paper's L2 cell, and the paper's cell tiled 2, 4 and 8 times along the
-# periodic axes, one thread; then L1 against L5 (one 6 mm intruder) on the paper's cell. Each
-# line also gives the peak resident memory per particle.
+# Cost per particle-step against cell size (benchmark, prints figures, asserts nothing), one
+# thread: the paper L2 physics (springs, dt) in a cell the quick scale's 12 mm long, the paper's
+# L2 cell, and the paper's cell tiled 2, 4 and 8 times along the periodic axes; the quick L2
+# cell (other physics: springs 100 times softer and dt 11 times longer, so more contacts a
+# particle and a rebuild every ~20 steps, each printed); then L1 against L5 (one 6 mm intruder)
+# on the paper's cell. Each line also gives the contacts a particle at the timed steps' start,
+# the timed steps per neighbour-list rebuild, and the peak resident memory per particle.
 #   bash tests/bench/dem_scaling.sh [STEPS]   (default 2000 timed steps)
 set -euo pipefail
 cd "$(dirname "$0")/../.."
@@ -12,21 +15,26 @@ export OMP_WAIT_POLICY=PASSIVE
 cache=$(mktemp -d)  # prepared cells, one per preset and scale (the tiles reuse the paper L2's)
 trap 'rm -rf "$cache"' EXIT
 echo "# $(nproc) cores, $(lscpu | sed -n 's/^Model name: *//p'), $(date -u +%F)"
-printf '%-22s %-10s %-16s %-14s %s\n' case particles particle_steps/s ns/particle-step bytes/particle
-run() {  # label, dem_bench arguments...
+printf '%-24s %-10s %-16s %-16s %-18s %-14s %s\n' case particles particle_steps/s ns/particle-step \
+  contacts/particle steps/rebuild bytes/particle
+run() {  # label, dem_bench arguments (--preset P --scale S first; a --length-m after them)
   local label=$1; shift
-  local snap; snap="$cache/$2_$4.snap"  # arguments start with --preset P --scale S
+  local snap; snap="$cache/$2_$4${6:+_$6}.snap"
   local out; out=$("$b" --threads 1 --steps "$steps" --warmup 500 --prepared "$snap" "$@")
-  local n ps mem
+  local n ps mem c rb
   n=$(sed -n 's/^# [^:]*: \([0-9]*\) particles.*/\1/p' <<<"$out")
   ps=$(awk '$1 == 1 {print $3}' <<<"$out")
+  rb=$(awk -v s="$steps" '$1 == 1 {printf "%.0f", s / ($4 > 0 ? $4 : 1)}' <<<"$out")
+  c=$(sed -n 's/^# the timed steps began with \([0-9.]*\) contacts.*/\1/p' <<<"$out")
   mem=$(sed -n 's/.*KiB: \([0-9]*\) bytes per particle (process).*/\1/p' <<<"$out")
-  printf '%-22s %-10s %-16s %-14s %s\n' "$label" "$n" "$ps" "$(awk -v r="$ps" 'BEGIN {printf "%.1f", 1e9 / r}')" "$mem"
+  printf '%-24s %-10s %-16s %-16s %-18s %-14s %s\n' "$label" "$n" "$ps" \
+    "$(awk -v r="$ps" 'BEGIN {printf "%.1f", 1e9 / r}')" "$c" "$rb" "$mem"
 }
-run "L2 quick" --preset L2 --scale quick
+run "L2 paper, 12 mm long" --preset L2 --scale paper --length-m 0.012
 run "L2 paper" --preset L2 --scale paper
 run "L2 paper x2 (2x1)" --preset L2 --scale paper --tile 2,1
 run "L2 paper x4 (2x2)" --preset L2 --scale paper --tile 2,2
 run "L2 paper x8 (4x2)" --preset L2 --scale paper --tile 4,2
+run "L2 quick" --preset L2 --scale quick
 run "L1 paper" --preset L1 --scale paper
 run "L5 paper" --preset L5 --scale paper
