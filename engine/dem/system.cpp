@@ -114,6 +114,37 @@ struct ContactBatch {
   double* operator[](Field f) const { return base + f * kSize; }
 };
 
+// A batch's n pairs' motion into the batch (radii, inverse-mass sum, relative velocity and the
+// spin term), from the particle arrays or, on more than one thread (mot not null), from the
+// packed records of another range's particles (their owner kicks them meanwhile: see
+// System::xyzr_): i's where the batch holds ghosts (kGhost), j's where j is outside
+// [b, b + own). A function of its own for the reason scatter_forces is: in the pair loop's
+// lambda the batch's index arrays were loaded again from the stack for every contact.
+template <bool kGhost>
+[[gnu::noinline]] void gather_motion(const ContactBatch& a, std::size_t n, const Particles& p,
+                                     const double* mot, std::size_t b, std::size_t own) {
+  using F = ContactBatch;
+  const std::int32_t *ii = a.i, *jj = a.j;
+  auto put = [&](std::size_t q, const Motion& mi, const Motion& mj) {
+    const PairMotion m = pair_motion(mi, mj);
+    a[F::kRi][q] = mi.r, a[F::kRj][q] = mj.r, a[F::kImSum][q] = mi.im + mj.im;
+    a[F::kDvx][q] = m.dvx, a[F::kDvy][q] = m.dvy, a[F::kDvz][q] = m.dvz;
+    a[F::kOx][q] = m.ox, a[F::kOy][q] = m.oy, a[F::kOz][q] = m.oz;
+  };
+  // One loop for one thread and one for more, the test outside them: one loop for both cost
+  // one thread 3.2 % more instructions (callgrind, paper L2).
+  if (!mot) {
+    for (std::size_t q = 0; q < n; ++q)
+      put(q, motion_of(p, std::size_t(ii[q])), motion_of(p, std::size_t(jj[q])));
+    return;
+  }
+  for (std::size_t q = 0; q < n; ++q) {
+    const auto i = std::size_t(ii[q]), j = std::size_t(jj[q]);
+    const Motion mi = kGhost ? motion_of(mot + 8 * i) : motion_of(p, i);
+    put(q, mi, kGhost || j - b < own ? motion_of(p, j) : motion_of(mot + 8 * j));
+  }
+}
+
 // A batch's n pairs' forces and torques added to their particles, in the batch's order (the
 // sums are then those of a loop that does everything per pair): i gets f and ri c, j gets -f
 // and rj c. j's only where the batch holds ghosts (kGhost: i is another range's) or j is
@@ -1470,39 +1501,14 @@ void System::compute_forces(PlaneForces* planes, double kick_h, bool drift_next)
     // the sums, and so every result, are bit for bit those of a loop that does it all per pair).
     using F = ContactBatch;
     const ContactBatch a(batch_[t], batch_idx_[t]);
-    // A touching pair's inputs into the batch, at q.
-    // Inlined by force: called from four loops, GCC made it a call (+5 % instructions).
-    auto gather = [&](std::size_t q, const Motion& mi, const Motion& mj, const double* hx,
-                      const double* hy, const double* hz) __attribute__((always_inline)) {
-      const PairMotion m = pair_motion(mi, mj);
-      a[F::kRi][q] = mi.r, a[F::kRj][q] = mj.r, a[F::kImSum][q] = mi.im + mj.im;
-      a[F::kDvx][q] = m.dvx, a[F::kDvy][q] = m.dvy, a[F::kDvz][q] = m.dvz;
-      a[F::kOx][q] = m.ox, a[F::kOy][q] = m.oy, a[F::kOz][q] = m.oz;
-      if constexpr (kTangential) {
-        const auto k = a.k[q];
-        a[F::kHx][q] = hx[k], a[F::kHy][q] = hy[k], a[F::kHz][q] = hz[k];
-      }
-    };
     // kGhost (a std::bool_constant): the batch holds ghosts, whose partner j alone is this
     // range's, and whose histories are the range's copies (h: the arrays a.k indexes).
     auto flush = [&](std::size_t n, double* hx, double* hy, double* hz, auto kGhost) {
-      // On more than one thread a particle of another range comes from its packed record (its
-      // owner kicks it meanwhile: see xyzr_), one of this range's from the particle arrays
-      // (kicked after this loop). In a ghost batch i is the other range's; in the range's own
-      // rows j may be. One loop for one thread and one for more, the test outside them: one
-      // loop for both cost one thread 3.2 % more instructions (callgrind, paper L2).
-      if (!mot) {
-        for (std::size_t q = 0; q < n; ++q)
-          gather(q, motion_of(p, std::size_t(a.i[q])), motion_of(p, std::size_t(a.j[q])), hx, hy,
-                 hz);
-      } else {
+      gather_motion<decltype(kGhost)::value>(a, n, p, mot, b, own);
+      if constexpr (kTangential) {
         for (std::size_t q = 0; q < n; ++q) {
-          const auto i = std::size_t(a.i[q]), j = std::size_t(a.j[q]);
-          const Motion mi = kGhost ? motion_of(mot + 8 * i) : motion_of(p, i);
-          if (kGhost || j - b < own)
-            gather(q, mi, motion_of(p, j), hx, hy, hz);
-          else
-            gather(q, mi, motion_of(mot + 8 * j), hx, hy, hz);
+          const auto k = a.k[q];
+          a[F::kHx][q] = hx[k], a[F::kHy][q] = hy[k], a[F::kHz][q] = hz[k];
         }
       }
       if (pem)
