@@ -366,7 +366,16 @@ template <bool kTangential>
     const V4 r2 = dx * dx + dy * dy + dz * dz;
     const V4m touch = r2 < rs * rs;
     std::uint32_t had = 0;
-    if constexpr (kTangential) __builtin_memcpy(&had, touched + (k - 4), sizeof had);
+    if constexpr (kTangential) {
+      __builtin_memcpy(&had, touched + (k - 4), sizeof had);
+      // The group's history lines, which the batch's gather reads some 500 entries later: in
+      // a dense bed nearly every line of the histories holds a contact's, and their loads took
+      // two thirds of the pair loop's time outside its four functions (perf). Unconditional: one lane in four touches, and a
+      // prefetch only for groups that touch lost 9 % to the branch. One thread +1.6 to 2.0 %
+      // (7/8 twice), two threads +1.3 % (7/8).
+      __builtin_prefetch(hx + (k - 4)), __builtin_prefetch(hy + (k - 4));
+      __builtin_prefetch(hz + (k - 4));
+    }
     const int m = _mm256_movemask_pd(reinterpret_cast<__m256d>(touch));
     // settle()'s work for the four lanes with no branch per lane, nor per group: the touching
     // ones packed to the front of each vector (in settle()'s order) and stored at slot n, n +=
