@@ -370,9 +370,9 @@ template <bool kTangential>
       __builtin_memcpy(&had, touched + (k - 4), sizeof had);
       // The group's history lines, which the batch's gather reads some 500 entries later: in
       // a dense bed nearly every line of the histories holds a contact's, and their loads took
-      // two thirds of the pair loop's time outside its four functions (perf). Unconditional: one lane in four touches, and a
-      // prefetch only for groups that touch lost 9 % to the branch. One thread +1.6 to 2.0 %
-      // (7/8 twice), two threads +1.3 % (7/8).
+      // two thirds of the pair loop's time outside its four functions (perf). Unconditional: one
+      // lane in four touches, and a prefetch only for groups that touch lost 9 % to the branch. One
+      // thread +1.6 to 2.0 % (7/8 twice), two threads +1.3 % (7/8).
       __builtin_prefetch(hx + (k - 4)), __builtin_prefetch(hy + (k - 4));
       __builtin_prefetch(hz + (k - 4));
     }
@@ -1564,6 +1564,14 @@ void System::compute_forces(PlaneForces* planes, double kick_h, bool drift_next)
         run(k0, k1, g.owner.data(), g.partner.data(), g.hx.data(), g.hy.data(), g.hz.data(),
             g.touched.data(), std::true_type{});
     };
+    // The other ranges' particles this range reads (their exports), whose packed copies their
+    // owners wrote at the end of the last job, on the other core: requested all at once here
+    // rather than one miss at a time as the loop reaches them. Two threads +0.9 % (8/10).
+    for (int u = 0; u < nt && mot; ++u) {
+      if (u == t) continue;
+      for (const std::int32_t i : export_idx_[std::size_t(u)])
+        __builtin_prefetch(xyzr + 4 * std::size_t(i)), __builtin_prefetch(mot + 8 * std::size_t(i));
+    }
     ghosts(g.below, ng);  // the higher ranges' (big particles' rows)
     const auto& runs = runs_[t];
     for (std::size_t r = runs.size(); r >= 2; r -= 2) {
