@@ -654,6 +654,55 @@ TEST(PairLoop, BatchedForcesAreTheSumOfEveryPairAlone) {
   }
 }
 
+// The blow-up guard's figure, the step's largest overlap as a fraction of its pair's smaller
+// diameter, is exact: the pair loop divides only where a vectorised test by multiplication says
+// a batch could hold a new largest, and that test must never skip one. 300 grains spread
+// evenly over a big sphere (a Fibonacci lattice, turned by each seed; they do not touch each
+// other), all overlapping it by the same 0.05 mm but for rounding (their fractions differ in
+// the 14th digit), so which one is largest, and in which of the row's three batches, is down
+// to the last bits; compared bit for bit with every touching pair's own quotient (the same
+// expression), on 1 and 3 threads. A test with a slack of 1e-9 instead of -1e-12 fails here.
+TEST(PairLoop, LargestOverlapFractionIsExactToTheLastBit) {
+  const double box = 0.03, rb = 8e-3, rs = 6e-4, c = 0.015;
+  for (std::uint64_t seed = 1; seed <= 6; ++seed) {
+    std::mt19937_64 rng(seed);
+    std::uniform_real_distribution<double> u(0, 2 * std::numbers::pi);
+    const double turn = u(rng);
+    Particles p;
+    p.add(c, c, c, rb, kRho, Role::kBulk, 1);
+    for (int k = 0; k < 300; ++k) {
+      const double zc = 1 - 2 * (k + 0.5) / 300, sz = std::sqrt(1 - zc * zc);
+      const double phi = turn + k * std::numbers::pi * (3 - std::sqrt(5.0));
+      const double d = rb + rs - 0.05e-3;
+      p.add(c + d * sz * std::cos(phi), c + d * sz * std::sin(phi), c + d * zc, rs, kRho,
+            Role::kBulk, 0);
+    }
+    double expected = 0, least = 1;
+    int touching = 0;
+    for (std::size_t i = 0; i < p.size(); ++i) {
+      for (std::size_t j = i + 1; j < p.size(); ++j) {
+        const double dx = p.x[i] - p.x[j], dy = p.y[i] - p.y[j], dz = p.z[i] - p.z[j];
+        const double ri = p.radius[i], rj = p.radius[j];
+        const double r2 = dx * dx + dy * dy + dz * dz;
+        if (r2 >= (ri + rj) * (ri + rj)) continue;
+        ++touching;
+        const double f = (ri + rj - std::sqrt(r2)) / (2 * std::min(ri, rj));
+        expected = std::max(expected, f), least = std::min(least, f);
+      }
+    }
+    ASSERT_GE(touching, 300);                       // more than two batches of 128
+    ASSERT_LT(expected - least, 1e-12 * expected);  // a near tie
+    ASSERT_GT(expected, least);
+    for (int threads : {1, 3}) {
+      System s(p, box, box, law(12, true, 0.5), 1e-7, 0, false);
+      s.set_threads(threads);
+      s.initialise();
+      EXPECT_EQ(s.last_force_stats().max_overlap_frac, expected)
+          << "seed " << seed << ", threads " << threads;
+    }
+  }
+}
+
 }  // namespace
 }  // namespace segscale::dem
 
