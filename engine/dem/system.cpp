@@ -324,7 +324,9 @@ template <bool kTangential>
 // slower than scalar): groups of four entries, one per lane, four particles' loads transposed
 // into the lanes' x, y, z and r, while the batch has room for four; the scalar loop finishes.
 // A function of its own with the AVX2 target, so that it may use the AVX2 instructions GCC's
-// vector extensions do not reach (a lane mask in one instruction, not eight).
+// vector extensions do not reach (a lane mask in one instruction, not eight). Its parameters
+// are find_touching_in's, repeated one by one as __restrict pointers on purpose: gathered in a
+// struct, GCC would no longer treat them as unaliased (it ignores __restrict on members).
 template <bool kTangential>
 [[gnu::target("avx2"), gnu::always_inline]] inline std::int32_t find_touching_wide(
     std::int32_t k0, std::int32_t k, const std::int32_t* __restrict owner,
