@@ -6,29 +6,52 @@
 # particle and a rebuild every ~20 steps, each printed); then L1 against L5 (one 6 mm intruder)
 # on the paper's cell. Each line also gives the contacts a particle at the timed steps' start,
 # the timed steps per neighbour-list rebuild, and the peak resident memory per particle.
+# REFERENCE=1 also times LIGGGHTS and LAMMPS (one core each) on each cell's state after the
+# warm-up, the same steps (as tests/bench/dem_vs_reference.sh does for one cell), and prints
+# their ns/particle-step: how flat a mature code's curve is on the same machine.
 #   bash tests/bench/dem_scaling.sh [STEPS]   (default 2000 timed steps)
+#   REFERENCE=1 bash tests/bench/dem_scaling.sh
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 steps=${1:-2000}
 b=build/dem_bench
+reference=${REFERENCE:-0}
 export OMP_WAIT_POLICY=PASSIVE
+if [ "$reference" = 1 ]; then
+  SEGSCALE_REFERENCE=1 bash deploy/setup.sh >/dev/null
+  source tests/bench/reference_rate.sh
+fi
 cache=$(mktemp -d)  # prepared cells, one per preset and scale (the tiles reuse the paper L2's)
 trap 'rm -rf "$cache"' EXIT
 echo "# $(nproc) cores, $(lscpu | sed -n 's/^Model name: *//p'), $(date -u +%F)"
-printf '%-24s %-10s %-16s %-16s %-18s %-14s %s\n' case particles particle_steps/s ns/particle-step \
-  contacts/particle steps/rebuild bytes/particle
+printf '%-24s %-10s %-16s %-16s %-18s %-14s %-14s' case particles particle_steps/s \
+  ns/particle-step contacts/particle steps/rebuild bytes/particle
+[ "$reference" = 1 ] && printf ' %-14s %s' LIGGGHTS_ns LAMMPS_ns
+echo
+ns() { awk -v r="$1" 'BEGIN {printf "%.1f", 1e9 / r}'; }  # from particle-steps/s
 run() {  # label, dem_bench arguments (--preset P --scale S first; a --length-m after them)
   local label=$1; shift
   local snap; snap="$cache/$2_$4${6:+_$6}.snap"
-  local out; out=$("$b" --threads 1 --steps "$steps" --warmup 500 --prepared "$snap" "$@")
+  local ref=() refdir="$cache/reference"
+  [ "$reference" = 1 ] && rm -rf "$refdir" && mkdir "$refdir" && ref=(--reference-dir "$refdir")
+  local out; out=$("$b" --threads 1 --steps "$steps" --warmup 500 --prepared "$snap" "${ref[@]}" "$@")
   local n ps mem c rb
   n=$(sed -n 's/^# [^:]*: \([0-9]*\) particles.*/\1/p' <<<"$out")
   ps=$(awk '$1 == 1 {print $3}' <<<"$out")
   rb=$(awk -v s="$steps" '$1 == 1 {printf "%.0f", s / ($4 > 0 ? $4 : 1)}' <<<"$out")
   c=$(sed -n 's/^# the timed steps began with \([0-9.]*\) contacts.*/\1/p' <<<"$out")
   mem=$(sed -n 's/.*KiB: \([0-9]*\) bytes per particle (process).*/\1/p' <<<"$out")
-  printf '%-24s %-10s %-16s %-16s %-18s %-14s %s\n' "$label" "$n" "$ps" \
-    "$(awk -v r="$ps" 'BEGIN {printf "%.1f", 1e9 / r}')" "$c" "$rb" "$mem"
+  printf '%-24s %-10s %-16s %-16s %-18s %-14s %-14s' "$label" "$n" "$ps" "$(ns "$ps")" "$c" "$rb" \
+    "$mem"
+  if [ "$reference" = 1 ]; then
+    (cd "$refdir" && liggghts -in in.liggghts -log none > liggghts.out 2>&1) ||
+      { tail "$refdir/liggghts.out"; exit 1; }
+    (cd "$refdir" && lmp -in in.lammps -log none > lammps.out 2>&1) ||
+      { tail "$refdir/lammps.out"; exit 1; }
+    printf ' %-14s %s' "$(ns "$(reference_rate "$refdir/liggghts.out")")" \
+      "$(ns "$(reference_rate "$refdir/lammps.out")")"
+  fi
+  echo
 }
 run "L2 paper, 12 mm long" --preset L2 --scale paper --length-m 0.012
 run "L2 paper" --preset L2 --scale paper

@@ -32,10 +32,7 @@ SEGSCALE_REFERENCE=1 bash deploy/setup.sh >/dev/null
 work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
 
-rate() {  # particle-steps/s from a LAMMPS-family "Loop time of T on P procs for N steps with M atoms"
-  sed -n 's/^Loop time of \([0-9.e+-]*\) on .* for \([0-9]*\) steps with \([0-9]*\) atoms.*/\1 \2 \3/p' "$1" |
-    awk '{printf "%.4g", $2 * $3 / $1}'
-}
+source tests/bench/reference_rate.sh
 echo "machine: $(lscpu | sed -n 's/^Model name: *//p'), $(nproc) cores; $(date -u +%F)"
 : > "$work/rates.txt"
 for r in $(seq "$repeats"); do
@@ -48,8 +45,8 @@ for r in $(seq "$repeats"); do
   (cd "$work" && liggghts -in in.liggghts -log none > liggghts.out 2>&1) || { tail "$work/liggghts.out"; exit 1; }
   (cd "$work" && lmp -in in.lammps -log none > lammps.out 2>&1) || { tail "$work/lammps.out"; exit 1; }
   printf '%s %s %s %s\n' "$(awk '$1 == 1 {print $3}' "$work/segscale.txt")" \
-    "$(awk '$1 == 2 {print $3}' "$work/segscale.txt")" "$(rate "$work/liggghts.out")" \
-    "$(rate "$work/lammps.out")" >> "$work/rates.txt"
+    "$(awk '$1 == 2 {print $3}' "$work/segscale.txt")" "$(reference_rate "$work/liggghts.out")" \
+    "$(reference_rate "$work/lammps.out")" >> "$work/rates.txt"
 done
 printf '\n%-6s %-18s %-18s %-18s %s\n' round "segscale 1 thread" "segscale 2 threads" \
   "LIGGGHTS 3.8 (1)" "LAMMPS (1)"
