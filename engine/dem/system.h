@@ -318,7 +318,8 @@ class System {
   // big particle's), its own rows, then its ghosts from lower ranges' rows, each backwards.
   // Against four ranges a thread, whose pairs across a boundary were spilled for their owner to
   // add in a second job: two threads 5.3 % faster (paper L2, 16 paired rounds, 14 won), one
-  // thread unchanged (1.001, 12 rounds); see the README's tenth round.
+  // thread unchanged (1.001, 12 rounds); see the tenth round in
+  // tests/bench/PERFORMANCE_HISTORY.md.
   std::vector<std::size_t> bounds_;
   // A force and torque for particle j: a sub-stepped particle's terms on a partner.
   struct Spill {
