@@ -24,7 +24,9 @@ fi
 cache=$(mktemp -d)  # prepared cells, one per preset and scale (the tiles reuse the paper L2's)
 trap 'rm -rf "$cache"' EXIT
 echo "# $(nproc) cores, $(lscpu | sed -n 's/^Model name: *//p'), $(date -u +%F)"
-printf '%-24s %-10s %-16s %-16s %-18s %-14s %-14s' case particles particle_steps/s \
+last=%s  # the memory column, padded only when the references' columns follow it
+[ "$reference" = 1 ] && last=%-14s
+printf "%-24s %-10s %-16s %-16s %-18s %-14s $last" case particles particle_steps/s \
   ns/particle-step contacts/particle steps/rebuild bytes/particle
 [ "$reference" = 1 ] && printf ' %-14s %s' LIGGGHTS_ns LAMMPS_ns
 echo
@@ -41,7 +43,7 @@ run() {  # label, dem_bench arguments (--preset P --scale S first; a --length-m 
   rb=$(awk -v s="$steps" '$1 == 1 {printf "%.0f", s / ($4 > 0 ? $4 : 1)}' <<<"$out")
   c=$(sed -n 's/^# the timed steps began with \([0-9.]*\) contacts.*/\1/p' <<<"$out")
   mem=$(sed -n 's/.*KiB: \([0-9]*\) bytes per particle (process).*/\1/p' <<<"$out")
-  printf '%-24s %-10s %-16s %-16s %-18s %-14s %-14s' "$label" "$n" "$ps" "$(ns "$ps")" "$c" "$rb" \
+  printf "%-24s %-10s %-16s %-16s %-18s %-14s $last" "$label" "$n" "$ps" "$(ns "$ps")" "$c" "$rb" \
     "$mem"
   if [ "$reference" = 1 ]; then
     (cd "$refdir" && liggghts -in in.liggghts -log none > liggghts.out 2>&1) ||
