@@ -8,6 +8,7 @@
 //   dem_bench [--preset L2] [--scale paper] [--threads 1,2] [--steps 2000] [--warmup 1000]
 //             [--reference-dir DIR] [--tile NX,NY] [--skin M] [--substeps N|auto]
 //             [--prepared FILE] [--wide on|off] [--relax-s S] [--length-m M]
+// (--help prints that; a bad argument stops it with exit 2, naming the option.)
 // --tile replicates the prepared cell NX x NY times along the periodic x and y (a cell NX*NY
 // times the volume, prepared in the time of one): the cost-per-particle-step curve. The
 // replicas start with an empty contact history, which a throughput figure does not notice.
@@ -201,6 +202,32 @@ void write_reference(const std::string& dir, const dem::ShearCell& cell, long lo
   }
 }
 
+constexpr const char* kUsage =
+    "usage: dem_bench [--preset L2] [--scale paper] [--threads 1,2] [--steps 2000] "
+    "[--warmup 1000]\n"
+    "                 [--reference-dir DIR] [--tile NX,NY] [--skin M] [--substeps N|auto]\n"
+    "                 [--prepared FILE] [--wide on|off] [--relax-s S] [--length-m M]\n";
+
+// The whole of s as a number of T's type (no trailing characters).
+template <class T>
+bool parse_number(const std::string& s, T& out) {
+  if (s.empty()) return false;
+  std::istringstream in(s);
+  T v{};
+  in >> v;
+  if (in.fail() || !in.eof()) return false;
+  out = v;
+  return true;
+}
+
+std::string allowed(const std::string& option) {
+  if (option == "--steps") return "a whole number of steps, 1 or more";
+  if (option == "--warmup") return "a whole number of steps, 0 or more";
+  if (option == "--skin") return "a length in m, above 0";
+  if (option == "--tile") return "NX,NY, whole numbers of 1 or more";
+  return "a number";
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -211,8 +238,20 @@ int main(int argc, char** argv) {
   double length_m = 0;       // 0: the preset's
   int tile_x = 1, tile_y = 1;
   std::string substeps, prepared, wide = "on";
-  for (int i = 1; i + 1 < argc; i += 2) {
-    const std::string k = argv[i], v = argv[i + 1];
+  // Every option takes a value; a flag without one, an unknown option or a value that is not a
+  // number where one is expected stops the run (exit 2) rather than timing the defaults.
+  for (int i = 1; i < argc; i += 2) {
+    const std::string k = argv[i];
+    if (k == "--help" || k == "-h") {
+      std::cout << kUsage;
+      return 0;
+    }
+    if (i + 1 >= argc) {
+      std::cerr << "dem_bench: " << k << " needs a value\n" << kUsage;
+      return 2;
+    }
+    const std::string v = argv[i + 1];
+    bool ok = true;
     if (k == "--preset")
       preset = v;
     else if (k == "--scale")
@@ -220,13 +259,13 @@ int main(int argc, char** argv) {
     else if (k == "--threads")
       threads_arg = v;
     else if (k == "--steps")
-      steps = std::atoll(v.c_str());
+      ok = parse_number(v, steps) && steps >= 1;
     else if (k == "--warmup")
-      warmup = std::atoll(v.c_str());
+      ok = parse_number(v, warmup) && warmup >= 0;
     else if (k == "--reference-dir")
       ref_dir = v;
     else if (k == "--skin")
-      skin_override = std::atof(v.c_str());
+      ok = parse_number(v, skin_override) && skin_override > 0;
     else if (k == "--substeps")
       substeps = v;
     else if (k == "--prepared")
@@ -234,13 +273,27 @@ int main(int argc, char** argv) {
     else if (k == "--wide")
       wide = v;
     else if (k == "--relax-s")
-      relax_s = std::atof(v.c_str());
+      ok = parse_number(v, relax_s);
     else if (k == "--length-m")
-      length_m = std::atof(v.c_str());
+      ok = parse_number(v, length_m);
     else if (k == "--tile")
-      std::sscanf(v.c_str(), "%d,%d", &tile_x, &tile_y);
+      ok = std::sscanf(v.c_str(), "%d,%d", &tile_x, &tile_y) == 2 && tile_x >= 1 && tile_y >= 1;
     else {
-      std::cerr << "dem_bench: unknown option " << k << "\n";
+      std::cerr << "dem_bench: unknown option " << k << "\n" << kUsage;
+      return 2;
+    }
+    if (!ok) {
+      std::cerr << "dem_bench: " << k << " " << v << ": " << allowed(k) << "\n";
+      return 2;
+    }
+  }
+  for (std::stringstream ts(threads_arg); !ts.eof();) {
+    std::string t;
+    std::getline(ts, t, ',');
+    int n = 0;
+    if (!parse_number(t, n) || n < 1 || n > 256) {
+      std::cerr << "dem_bench: --threads " << threads_arg
+                << ": comma-separated thread counts, 1 to 256\n";
       return 2;
     }
   }

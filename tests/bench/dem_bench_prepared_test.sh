@@ -9,7 +9,9 @@
 # run asking for another does not read it), and every run says how many contacts a particle its timed steps began
 # with (a settled bed under its lid has more than one; a popped one, far fewer).
 # --length-m (the cost curve's small cell) makes a shorter cell, kept under its own tag, and
-# refuses a length the scene's validation refuses (exit 2, naming the field).
+# refuses a length the scene's validation refuses (exit 2, naming the field). Bad arguments stop
+# the run with exit 2 and the option named (a flag without its value, a typo, a value that is
+# not a number): before, a lone trailing flag such as --help was skipped and the defaults timed.
 #   dem_bench_prepared_test.sh DEM_BENCH
 set -euo pipefail
 bench=$1
@@ -48,5 +50,21 @@ rc=$?
 set -e
 [ "$rc" = 2 ] && grep -q "length_m" "$work/bad.txt" ||
   { echo "FAIL: --length-m -0.01 gave exit $rc: $(cat "$work/bad.txt")"; exit 1; }
+"$bench" --help > "$work/help.txt" && grep -q "^usage: dem_bench" "$work/help.txt" ||
+  { echo "FAIL: --help did not print the usage"; exit 1; }
+refuses() {  # expected text on stderr, then the arguments
+  local want=$1 rc; shift
+  set +e
+  "$bench" "$@" > "$work/out.txt" 2> "$work/err.txt"
+  rc=$?
+  set -e
+  [ "$rc" = 2 ] && grep -q -- "$want" "$work/err.txt" && ! grep -q "^threads " "$work/out.txt" ||
+    { echo "FAIL: '$*' gave exit $rc: $(cat "$work/err.txt")"; exit 1; }
+}
+refuses "--steps needs a value" --steps
+refuses "--steps abc" --steps abc
+refuses "unknown option --thread" --thread 2
+refuses "--threads 1,x" --threads 1,x
+refuses "--tile 0,2" --tile 0,2
 echo "ok: $a, $contacts contacts a particle, $n_short particles in 8 mm" | tr '\n' ' '
 echo
