@@ -13,19 +13,19 @@
 #include <string>
 
 #include "engine/continuum/segregation_model.h"
+#include "tests/bench/bench_args.h"
 
 using namespace segscale;
 
 int main(int argc, char** argv) {
   double phibar = 0.5;
   std::string plot_dir;
-  for (int i = 1; i + 1 < argc; i += 2) {
-    const std::string k = argv[i];
-    if (k == "--phibar")
-      phibar = std::atof(argv[i + 1]);
-    else if (k == "--plot")
-      plot_dir = argv[i + 1];
-  }
+  bench::Args args("continuum_bench", "usage: continuum_bench [--phibar 0.5] [--plot DIR]\n",
+                   {"--phibar", "--plot"});
+  if (int rc = 0; !args.parse(argc, argv, rc)) return rc;
+  // The mixture's mean small-grain fraction: strictly between none and all small grains.
+  if (!args.number("--phibar", phibar, 0.01, 0.99)) return 2;
+  plot_dir = args.text("--plot", "");
   ContinuumScene base;
   base.phibar_s = phibar;
   base.t_end_s = 10;

@@ -51,6 +51,7 @@
 #include "engine/scene/presets.h"
 #include "engine/scene/stability.h"
 #include "storage/snapshot_file.h"
+#include "tests/bench/bench_args.h"
 
 using namespace segscale;
 
@@ -208,26 +209,6 @@ constexpr const char* kUsage =
     "                 [--reference-dir DIR] [--tile NX,NY] [--skin M] [--substeps N|auto]\n"
     "                 [--prepared FILE] [--wide on|off] [--relax-s S] [--length-m M]\n";
 
-// The whole of s as a number of T's type (no trailing characters).
-template <class T>
-bool parse_number(const std::string& s, T& out) {
-  if (s.empty()) return false;
-  std::istringstream in(s);
-  T v{};
-  in >> v;
-  if (in.fail() || !in.eof()) return false;
-  out = v;
-  return true;
-}
-
-std::string allowed(const std::string& option) {
-  if (option == "--steps") return "a whole number of steps, 1 or more";
-  if (option == "--warmup") return "a whole number of steps, 0 or more";
-  if (option == "--skin") return "a length in m, above 0";
-  if (option == "--tile") return "NX,NY, whole numbers of 1 or more";
-  return "a number";
-}
-
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -238,60 +219,31 @@ int main(int argc, char** argv) {
   double length_m = 0;       // 0: the preset's
   int tile_x = 1, tile_y = 1;
   std::string substeps, prepared, wide = "on";
-  // Every option takes a value; a flag without one, an unknown option or a value that is not a
-  // number where one is expected stops the run (exit 2) rather than timing the defaults.
-  for (int i = 1; i < argc; i += 2) {
-    const std::string k = argv[i];
-    if (k == "--help" || k == "-h") {
-      std::cout << kUsage;
-      return 0;
-    }
-    if (i + 1 >= argc) {
-      std::cerr << "dem_bench: " << k << " needs a value\n" << kUsage;
-      return 2;
-    }
-    const std::string v = argv[i + 1];
-    bool ok = true;
-    if (k == "--preset")
-      preset = v;
-    else if (k == "--scale")
-      scale = v;
-    else if (k == "--threads")
-      threads_arg = v;
-    else if (k == "--steps")
-      ok = parse_number(v, steps) && steps >= 1;
-    else if (k == "--warmup")
-      ok = parse_number(v, warmup) && warmup >= 0;
-    else if (k == "--reference-dir")
-      ref_dir = v;
-    else if (k == "--skin")
-      ok = parse_number(v, skin_override) && skin_override > 0;
-    else if (k == "--substeps")
-      substeps = v;
-    else if (k == "--prepared")
-      prepared = v;
-    else if (k == "--wide")
-      wide = v;
-    else if (k == "--relax-s")
-      ok = parse_number(v, relax_s);
-    else if (k == "--length-m")
-      ok = parse_number(v, length_m);
-    else if (k == "--tile")
-      ok = std::sscanf(v.c_str(), "%d,%d", &tile_x, &tile_y) == 2 && tile_x >= 1 && tile_y >= 1;
-    else {
-      std::cerr << "dem_bench: unknown option " << k << "\n" << kUsage;
-      return 2;
-    }
-    if (!ok) {
-      std::cerr << "dem_bench: " << k << " " << v << ": " << allowed(k) << "\n";
-      return 2;
-    }
+  bench::Args args(
+      "dem_bench", kUsage,
+      {"--preset", "--scale", "--threads", "--steps", "--warmup", "--reference-dir", "--skin",
+       "--substeps", "--prepared", "--wide", "--relax-s", "--length-m", "--tile"});
+  if (int rc = 0; !args.parse(argc, argv, rc)) return rc;
+  preset = args.text("--preset", preset), scale = args.text("--scale", scale);
+  threads_arg = args.text("--threads", threads_arg), ref_dir = args.text("--reference-dir", "");
+  substeps = args.text("--substeps", ""), prepared = args.text("--prepared", "");
+  wide = args.text("--wide", wide);
+  if (!args.number("--steps", steps, 1LL) || !args.number("--warmup", warmup, 0LL) ||
+      !args.number("--skin", skin_override, 1e-9, 1.0) || !args.number("--relax-s", relax_s) ||
+      !args.number("--length-m", length_m))
+    return 2;
+  if (args.has("--tile") &&
+      (std::sscanf(args.text("--tile", "").c_str(), "%d,%d", &tile_x, &tile_y) != 2 || tile_x < 1 ||
+       tile_y < 1)) {
+    std::cerr << "dem_bench: --tile " << args.text("--tile", "")
+              << ": NX,NY, whole numbers of 1 or more\n";
+    return 2;
   }
   for (std::stringstream ts(threads_arg); !ts.eof();) {
     std::string t;
     std::getline(ts, t, ',');
     int n = 0;
-    if (!parse_number(t, n) || n < 1 || n > 256) {
+    if (!bench::Args::parse(t, n) || n < 1 || n > 256) {
       std::cerr << "dem_bench: --threads " << threads_arg
                 << ": comma-separated thread counts, 1 to 256\n";
       return 2;

@@ -15,6 +15,7 @@
 #include "engine/dem/shear_cell.h"
 #include "engine/scene/presets.h"
 #include "engine/scene/stability.h"
+#include "tests/bench/bench_args.h"
 
 using namespace segscale;
 
@@ -64,18 +65,21 @@ int main(int argc, char** argv) {
   std::string preset = "L2", scale = "quick";
   double duration = 1.0;
   int threads = 2;
-  for (int i = 1; i + 1 < argc; i += 2) {
-    const std::string k = argv[i];
-    if (k == "--preset")
-      preset = argv[i + 1];
-    else if (k == "--scale")
-      scale = argv[i + 1];
-    else if (k == "--duration")
-      duration = std::atof(argv[i + 1]);
-    else if (k == "--threads")
-      threads = std::atoi(argv[i + 1]);
+  bench::Args args("dem_error_bench",
+                   "usage: dem_error_bench [--preset L2] [--scale quick] [--duration 1.0] "
+                   "[--threads 2]\n",
+                   {"--preset", "--scale", "--duration", "--threads"});
+  if (int rc = 0; !args.parse(argc, argv, rc)) return rc;
+  preset = args.text("--preset", preset), scale = args.text("--scale", scale);
+  if (!args.number("--duration", duration, 1e-3, 100.0) ||
+      !args.number("--threads", threads, 1, 256))
+    return 2;
+  auto scene = dem_preset(preset, scale);
+  if (!scene.is_ok()) {
+    std::fprintf(stderr, "dem_error_bench: %s\n", scene.status().message().c_str());
+    return 2;
   }
-  DemScene s = dem_preset(preset, scale).value();
+  DemScene s = scene.value();
   s.dt_auto = true;
   s.duration_s = duration;
   s.sample_every_s = duration / 200;
