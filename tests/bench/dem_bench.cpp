@@ -239,6 +239,7 @@ int main(int argc, char** argv) {
               << ": NX,NY, whole numbers of 1 or more\n";
     return 2;
   }
+  std::vector<int> threads;
   for (std::stringstream ts(threads_arg); !ts.eof();) {
     std::string t;
     std::getline(ts, t, ',');
@@ -248,6 +249,7 @@ int main(int argc, char** argv) {
                 << ": comma-separated thread counts, 1 to 256\n";
       return 2;
     }
+    threads.push_back(n);
   }
   if (!(relax_s >= 0 && relax_s <= 10)) {
     std::cerr << "dem_bench: --relax-s " << relax_s << ": 0 to 10 (simulated seconds)\n";
@@ -327,9 +329,6 @@ int main(int argc, char** argv) {
     state = tile(state, scene.length_m, scene.width_m, tile_x, tile_y);
     scene.length_m *= tile_x, scene.width_m *= tile_y;
   }
-  std::vector<int> threads;
-  std::stringstream ts(threads_arg);
-  for (std::string t; std::getline(ts, t, ',');) threads.push_back(std::atoi(t.c_str()));
 
   const DemScene resolved = dem::ShearCell(scene, 1).scene();
   std::printf(
