@@ -229,7 +229,8 @@ int main(int argc, char** argv) {
   substeps = args.text("--substeps", ""), prepared = args.text("--prepared", "");
   wide = args.text("--wide", wide);
   if (!args.number("--steps", steps, 1LL) || !args.number("--warmup", warmup, 0LL) ||
-      !args.number("--skin", skin_override, 1e-9, 1.0) || !args.number("--relax-s", relax_s) ||
+      !args.number("--skin", skin_override, 1e-9, 1.0) ||
+      !args.number("--relax-s", relax_s, 0.0, 10.0) ||  // simulated seconds
       !args.number("--length-m", length_m))
     return 2;
   if (args.has("--tile") &&
@@ -250,10 +251,6 @@ int main(int argc, char** argv) {
       return 2;
     }
     threads.push_back(n);
-  }
-  if (!(relax_s >= 0 && relax_s <= 10)) {
-    std::cerr << "dem_bench: --relax-s " << relax_s << ": 0 to 10 (simulated seconds)\n";
-    return 2;
   }
   if (wide != "on" && wide != "off") {
     std::cerr << "dem_bench: --wide " << wide << ": on or off\n";
