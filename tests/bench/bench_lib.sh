@@ -1,8 +1,21 @@
-# Shared by the DEM benchmarks that time LIGGGHTS and LAMMPS (source it): the particle-steps
-# per second of one of their runs, from the log line "Loop time of T on P procs for N steps with
-# M atoms" that both print.
-#   reference_rate LOGFILE
+# Shared by the benchmark scripts (source it from the repository root).
+#
+#   reference_rate LOGFILE: the particle-steps per second of a LIGGGHTS or LAMMPS run, from the
+#   log line "Loop time of T on P procs for N steps with M atoms" that both print.
+#   $bench_awk: awk functions for the scripts' summaries, to put before an awk program
+#   (awk "$bench_awk"'...'): sort_values(v, n) sorts v[1..n] in place, ascending; median(v, n)
+#   sorts them and returns their median (the middle one, or the mean of the middle two).
 reference_rate() {
   sed -n 's/^Loop time of \([0-9.e+-]*\) on .* for \([0-9]*\) steps with \([0-9]*\) atoms.*/\1 \2 \3/p' "$1" |
     awk '{printf "%.4g", $2 * $3 / $1}'
 }
+# shellcheck disable=SC2034  # used by the scripts that source this file
+bench_awk='
+function sort_values(v, n,   i, j, t) {
+  for (i = 1; i <= n; ++i) for (j = i + 1; j <= n; ++j) if (v[j] < v[i]) { t = v[i]; v[i] = v[j]; v[j] = t }
+}
+function median(v, n) {
+  sort_values(v, n)
+  return n % 2 ? v[(n + 1) / 2] : (v[n / 2] + v[n / 2 + 1]) / 2
+}
+'

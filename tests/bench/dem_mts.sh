@@ -7,16 +7,16 @@
 # The stability check refuses the paper's S1..S4 at dt = 1e-6 s because of the intruder's
 # contacts alone. Two ways to run them: the whole cell at the dt the check recommends
 # (dt_s: auto), or the bulk at 1e-6 s with the intruder and its contacts on sub-steps
-# (intruder_substeps: auto). The same soft preparation, each relaxed on its own scheme
-# (dem_bench --relax-s), same machine, one invocation; the figure that compares them is
+# (intruder_substeps: auto). Same machine, one invocation; the figure that compares them is
 # simulated seconds per wall-clock second.
 # Both time the same relaxed bed (one kept cell, relaxed at the recommended dt, which the
-# sub-stepped runs read): relaxed each on its own scheme, the two beds began their timed steps
+# sub-stepped runs read): relaxed each on its own scheme, as before, the two beds began their timed steps
 # with 2.35 and 2.69 contacts a particle (S1, the bed's contact number breathes), which alone
 # moved the ratio by about a tenth. ROUNDS rounds (default 3) in turn; the medians' ratio.
 #   ROUNDS=5 bash tests/bench/dem_mts.sh S2
 set -euo pipefail
 cd "$(dirname "$0")/../.."
+source tests/bench/bench_lib.sh
 preset=${1:-S1}
 steps=${2:-3000}
 rounds=${ROUNDS:-3}
@@ -39,10 +39,6 @@ done
 echo
 echo "round  whole-cell dt (simulated s / wall s)  sub-stepped"
 awk '{printf "%-6d %-38s %s\n", NR, $1, $2}' "$work/rates.txt"
-awk '{ a[NR] = $1; b[NR] = $2 }
-  function median(v, n,   i, j, t) {
-    for (i = 1; i <= n; ++i) for (j = i + 1; j <= n; ++j) if (v[j] < v[i]) { t = v[i]; v[i] = v[j]; v[j] = t }
-    return n % 2 ? v[(n + 1) / 2] : (v[n / 2] + v[n / 2 + 1]) / 2
-  }
+awk "$bench_awk"'{ a[NR] = $1; b[NR] = $2 }
   END { ma = median(a, NR); mb = median(b, NR)
         printf "\nsimulated time per wall second: sub-stepped / whole-cell dt = %.2f (medians of %d rounds)\n", mb / ma, NR }' "$work/rates.txt"

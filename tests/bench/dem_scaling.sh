@@ -19,7 +19,7 @@ reference=${REFERENCE:-0}
 export OMP_WAIT_POLICY=PASSIVE
 if [ "$reference" = 1 ]; then
   SEGSCALE_REFERENCE=1 bash deploy/setup.sh >/dev/null
-  source tests/bench/reference_rate.sh
+  source tests/bench/bench_lib.sh
 fi
 cache=$(mktemp -d)  # prepared cells, one per preset and scale (the tiles reuse the paper L2's)
 trap 'rm -rf "$cache"' EXIT

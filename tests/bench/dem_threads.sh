@@ -13,6 +13,7 @@
 # every run ended with (one: no result depends on the thread count).
 set -euo pipefail
 cd "$(dirname "$0")/../.."
+source tests/bench/bench_lib.sh
 preset=${1:-L2}
 scale=${2:-paper}
 steps=${3:-3000}
@@ -44,14 +45,13 @@ done | awk '{
   printf "%-6s %-11s %-11s %-11s %-11s %-11s %-7s %-9.3f %-9.3f %.3f\n", $1, $2, $3, $4, $5, $6, $7,
     $4 / fast, 2 * $4 / ($2 + $3), $4 / ($5 + $6)
 }' | tee "$work/rounds.txt"
-awk '{ for (c = 2; c <= 10; ++c) v[c, NR] = $c }
+awk "$bench_awk"'{ for (c = 2; c <= 10; ++c) v[c, NR] = $c }
   END {
     n = NR
     printf "%-6s", "median"
     for (c = 2; c <= 10; ++c) {
       for (i = 1; i <= n; ++i) a[i] = v[c, i]
-      for (i = 1; i <= n; ++i) for (j = i + 1; j <= n; ++j) if (a[j] < a[i]) { t = a[i]; a[i] = a[j]; a[j] = t }
-      m = n % 2 ? a[(n + 1) / 2] : (a[n / 2] + a[n / 2 + 1]) / 2
+      m = median(a, n)
       printf c < 8 ? " %-11.4g" : " %-9.3f", m
     }
     printf "\n"

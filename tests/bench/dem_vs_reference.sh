@@ -32,7 +32,7 @@ SEGSCALE_REFERENCE=1 bash deploy/setup.sh >/dev/null
 work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
 
-source tests/bench/reference_rate.sh
+source tests/bench/bench_lib.sh
 echo "machine: $(lscpu | sed -n 's/^Model name: *//p'), $(nproc) cores; $(date -u +%F)"
 : > "$work/rates.txt"
 for r in $(seq "$repeats"); do
@@ -52,15 +52,14 @@ printf '\n%-6s %-18s %-18s %-18s %s\n' round "segscale 1 thread" "segscale 2 thr
   "LIGGGHTS 3.8 (1)" "LAMMPS (1)"
 awk '{printf "%-6d %-18s %-18s %-18s %s\n", NR, $1, $2, $3, $4}' "$work/rates.txt"
 # Median and best per column, then the ratios.
-awk '
+awk "$bench_awk"'
   { for (c = 1; c <= 4; ++c) v[c, NR] = $c }
   END {
     n = NR
     for (c = 1; c <= 4; ++c) {
       for (i = 1; i <= n; ++i) a[i] = v[c, i]
-      for (i = 1; i <= n; ++i) for (j = i + 1; j <= n; ++j) if (a[j] < a[i]) { t = a[i]; a[i] = a[j]; a[j] = t }
-      med[c] = n % 2 ? a[(n + 1) / 2] : (a[n / 2] + a[n / 2 + 1]) / 2
-      best[c] = a[n]
+      med[c] = median(a, n)
+      best[c] = a[n]  # sorted by median()
     }
     printf "%-6s %-18.4g %-18.4g %-18.4g %.4g\n%-6s %-18.4g %-18.4g %-18.4g %.4g\n", "median", med[1], med[2], med[3], med[4], "best", best[1], best[2], best[3], best[4]
     printf "\nsegscale / LIGGGHTS = %.2f (medians), %.2f (bests); segscale / LAMMPS = %.2f, %.2f; 2 threads / 1 thread = %.2f, %.2f\n", med[1] / med[3], best[1] / best[3], med[1] / med[4], best[1] / best[4], med[2] / med[1], best[2] / best[1]
@@ -74,11 +73,7 @@ side=("$bench" --preset "$preset" --scale "$scale" --threads 1 --steps "$steps" 
 "${side[@]}" > "$work/side1.txt" & "${side[@]}" > "$work/side2.txt"
 wait
 s1=$(awk '$1 == 1 {print $3}' "$work/side1.txt") s2=$(awk '$1 == 1 {print $3}' "$work/side2.txt")
-awk -v a="$s1" -v b="$s2" 'NR == FNR { r[NR] = $1; t[NR] = $2; n = NR; next } END {
-  for (i = 1; i <= n; ++i) for (j = i + 1; j <= n; ++j) {
-    if (r[j] < r[i]) { x = r[i]; r[i] = r[j]; r[j] = x }
-    if (t[j] < t[i]) { x = t[i]; t[i] = t[j]; t[j] = x } }
-  m1 = n % 2 ? r[(n + 1) / 2] : (r[n / 2] + r[n / 2 + 1]) / 2
-  m2 = n % 2 ? t[(n + 1) / 2] : (t[n / 2] + t[n / 2 + 1]) / 2
+awk -v a="$s1" -v b="$s2" "$bench_awk"'NR == FNR { r[NR] = $1; t[NR] = $2; n = NR; next } END {
+  m1 = median(r, n); m2 = median(t, n)
   printf "two 1-thread runs side by side: %.4g and %.4g (sum %.2fx the 1-thread median); 2 threads reached %.2f of that sum (medians)\n", a, b, (a + b) / m1, m2 / (a + b)
 }' "$work/rates.txt" /dev/null
