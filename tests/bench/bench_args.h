@@ -5,6 +5,7 @@
 // the option and the value named on stderr).
 #pragma once
 
+#include <algorithm>
 #include <cstdio>
 #include <limits>
 #include <map>
@@ -70,6 +71,22 @@ class Args {
       m << ", " << hi << " or less";
     std::fprintf(stderr, "%s\n", m.str().c_str());
     return false;
+  }
+
+  // The whole of s as comma-separated Ts, each in [lo, hi], into out (cleared first). False for
+  // an empty item, one that is not wholly a T, or one out of range: "2,2x" is refused, not read
+  // as 2,2.
+  template <class T>
+  static bool parse_list(const std::string& s, std::vector<T>& out, T lo, T hi) {
+    out.clear();
+    for (std::size_t b = 0;;) {
+      const std::size_t e = std::min(s.find(',', b), s.size());
+      T v{};
+      if (!parse(s.substr(b, e - b), v) || v < lo || v > hi) return false;
+      out.push_back(v);
+      if (e == s.size()) return true;
+      b = e + 1;
+    }
   }
 
   // The whole of s as a T (no trailing characters).

@@ -43,7 +43,6 @@
 #include <cstdlib>
 #include <fstream>
 #include <iostream>
-#include <sstream>
 #include <string>
 #include <vector>
 
@@ -217,7 +216,6 @@ int main(int argc, char** argv) {
   double relax_s = 0.06;
   double skin_override = 0;  // m; 0: ShearCell's rule
   double length_m = 0;       // 0: the preset's
-  int tile_x = 1, tile_y = 1;
   std::string substeps, prepared, wide = "on";
   bench::Args args(
       "dem_bench", kUsage,
@@ -233,24 +231,19 @@ int main(int argc, char** argv) {
       !args.number("--relax-s", relax_s, 0.0, 10.0) ||  // simulated seconds
       !args.number("--length-m", length_m))
     return 2;
+  std::vector<int> tiles{1, 1};
   if (args.has("--tile") &&
-      (std::sscanf(args.text("--tile", "").c_str(), "%d,%d", &tile_x, &tile_y) != 2 || tile_x < 1 ||
-       tile_y < 1)) {
+      (!bench::Args::parse_list(args.text("--tile", ""), tiles, 1, 64) || tiles.size() != 2)) {
     std::cerr << "dem_bench: --tile " << args.text("--tile", "")
-              << ": NX,NY, whole numbers of 1 or more\n";
+              << ": NX,NY, two whole numbers from 1 to 64\n";
     return 2;
   }
+  const int tile_x = tiles[0], tile_y = tiles[1];
   std::vector<int> threads;
-  for (std::stringstream ts(threads_arg); !ts.eof();) {
-    std::string t;
-    std::getline(ts, t, ',');
-    int n = 0;
-    if (!bench::Args::parse(t, n) || n < 1 || n > 256) {
-      std::cerr << "dem_bench: --threads " << threads_arg
-                << ": comma-separated thread counts, 1 to 256\n";
-      return 2;
-    }
-    threads.push_back(n);
+  if (!bench::Args::parse_list(threads_arg, threads, 1, 256)) {
+    std::cerr << "dem_bench: --threads " << threads_arg
+              << ": comma-separated thread counts, 1 to 256\n";
+    return 2;
   }
   if (wide != "on" && wide != "off") {
     std::cerr << "dem_bench: --wide " << wide << ": on or off\n";

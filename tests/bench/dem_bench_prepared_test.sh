@@ -66,5 +66,7 @@ refuses "--steps abc" --steps abc
 refuses "unknown option --thread" --thread 2
 refuses "--threads 1,x" --threads 1,x
 refuses "--tile 0,2" --tile 0,2
+refuses "--tile 2,2x" --tile 2,2x
+refuses "--tile 2" --tile 2
 echo "ok: $a, $contacts contacts a particle, $n_short particles in 8 mm" | tr '\n' ' '
 echo
