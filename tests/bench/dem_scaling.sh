@@ -46,10 +46,7 @@ run() {  # label, dem_bench arguments (--preset P --scale S first; a --length-m 
   printf "%-24s %-10s %-16s %-16s %-18s %-14s $last" "$label" "$n" "$ps" "$(ns "$ps")" "$c" "$rb" \
     "$mem"
   if [ "$reference" = 1 ]; then
-    (cd "$refdir" && liggghts -in in.liggghts -log none > liggghts.out 2>&1) ||
-      { tail "$refdir/liggghts.out"; exit 1; }
-    (cd "$refdir" && lmp -in in.lammps -log none > lammps.out 2>&1) ||
-      { tail "$refdir/lammps.out"; exit 1; }
+    run_references "$refdir"
     printf ' %-14s %s' "$(ns "$(reference_rate "$refdir/liggghts.out")")" \
       "$(ns "$(reference_rate "$refdir/lammps.out")")"
   fi

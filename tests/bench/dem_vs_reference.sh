@@ -42,8 +42,7 @@ for r in $(seq "$repeats"); do
   "${DEM_BENCH:-build/dem_bench}" --preset "$preset" --scale "$scale" --threads 1,2 --steps "$steps" \
     --warmup 1000 --prepared "$work/prepared.snap" "${ref[@]}" > "$work/segscale.txt"
   [ "$r" = 1 ] && cat "$work/segscale.txt"
-  (cd "$work" && liggghts -in in.liggghts -log none > liggghts.out 2>&1) || { tail "$work/liggghts.out"; exit 1; }
-  (cd "$work" && lmp -in in.lammps -log none > lammps.out 2>&1) || { tail "$work/lammps.out"; exit 1; }
+  run_references "$work"
   printf '%s %s %s %s\n' "$(awk '$1 == 1 {print $3}' "$work/segscale.txt")" \
     "$(awk '$1 == 2 {print $3}' "$work/segscale.txt")" "$(reference_rate "$work/liggghts.out")" \
     "$(reference_rate "$work/lammps.out")" >> "$work/rates.txt"
