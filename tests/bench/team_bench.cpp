@@ -5,15 +5,28 @@
 // threads pinned to CPUs 0 and 1 (a job's start and end are a few such hand-offs, and so is
 // every particle at a range boundary whose data one thread writes and the other reads).
 //
-//   team_bench [jobs]     prints microseconds per job for each, nanoseconds per hand-off
+// Last, what the host itself lets two threads reach: jobs of a fixed amount of arithmetic
+// (no memory traffic, nothing shared, each about as long as a two-thread DEM step of the
+// paper's cell) on one thread pinned to each CPU, on the team of two (a join after every job,
+// as the DEM step has), and on two threads running the same chunks with no join at all. A
+// shared VM stops a vCPU now and then for tens to hundreds of microseconds; one thread loses
+// that time once, a joined pair loses each thread's stalls on both, and an unjoined pair only
+// on the one that stalled. So "joined" is the most any one-job-a-step design can reach here
+// and "no join" what a step without a global join could (see the README's Performance).
+//
+//   team_bench [jobs] [work_us] [chunks] [rounds]
+//     jobs: empty jobs timed (200000); work_us: a fixed job's length (200);
+//     chunks: fixed jobs a run (4000); rounds: runs of each kind, in turn (3)
 #include <pthread.h>
 #include <sched.h>
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
 #include <thread>
+#include <vector>
 
 #include "engine/core/team.h"
 #ifdef _OPENMP
@@ -53,6 +66,10 @@ double handoff_ns(int a, int b, long rounds) {
       line.store(i + 1, std::memory_order_release);
     }
   });
+  // The calling thread is pinned for the measurement and let go after it: threads started
+  // later inherit its mask (the fixed jobs below ran on one CPU that way).
+  cpu_set_t before;
+  const bool saved = pthread_getaffinity_np(pthread_self(), sizeof before, &before) == 0;
   const bool pinned_a = pin_to(a);
   const auto t0 = std::chrono::steady_clock::now();
   for (long i = 0; i < 2 * rounds; i += 2) {
@@ -61,14 +78,149 @@ double handoff_ns(int a, int b, long rounds) {
     line.store(i + 1, std::memory_order_release);
   }
   other.join();
+  if (saved) pthread_setaffinity_np(pthread_self(), sizeof before, &before);
   const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return pinned_a && pinned_b ? 1e9 * s / double(2 * rounds) : -1;
+}
+
+// A fixed amount of arithmetic: a dependent chain of multiply-adds, `iters` long, whose
+// result is kept so that the compiler cannot drop it. It touches no memory, so its time
+// changes only when the CPU stops running it (or changes speed).
+double chain(long iters, double x) {
+  for (long k = 0; k < iters; ++k) x = x * 1.0000001 + 1e-9;
+  return x;
+}
+volatile double chain_sink;
+
+double now_us() {
+  return std::chrono::duration<double, std::micro>(
+             std::chrono::steady_clock::now().time_since_epoch())
+      .count();
+}
+
+// Iterations of chain() that take about `us` microseconds on this CPU.
+long calibrate(double us) {
+  long iters = 1 << 16;
+  for (;;) {
+    const double t0 = now_us();
+    chain_sink = chain(iters, chain_sink);
+    const double t = now_us() - t0;
+    if (t > 20000) return std::max(1L, long(double(iters) * us / t));
+    iters *= 2;
+  }
+}
+
+// One thread pinned to `cpu`, `chunks` jobs back to back: their total time and each job's.
+struct Alone {
+  double total_us = 0;
+  std::vector<double> job_us;
+};
+Alone alone_on(int cpu, long iters, int chunks) {
+  Alone a;
+  std::thread t([&] {
+    pin_to(cpu);
+    a.job_us.resize(std::size_t(chunks));
+    double x = 1;
+    const double t0 = now_us();
+    for (int k = 0; k < chunks; ++k) {
+      const double s = now_us();
+      x = chain(iters, x);
+      a.job_us[std::size_t(k)] = now_us() - s;
+    }
+    a.total_us = now_us() - t0;
+    chain_sink = x;
+  });
+  t.join();
+  return a;
+}
+
+// Two threads, not pinned (as the DEM's team), each running `chunks` jobs with no join
+// between them: the time until both are done.
+double unjoined_us(long iters, int chunks) {
+  std::atomic<int> ready{0};
+  double x[2] = {1, 1};
+  auto run = [&](int m) {
+    ready.fetch_add(1);
+    while (ready.load() < 2) {
+    }
+    for (int k = 0; k < chunks; ++k) x[m] = chain(iters, x[m]);
+  };
+  const double t0 = now_us();
+  std::thread other(run, 1);
+  run(0);
+  other.join();
+  chain_sink = x[0] + x[1];
+  return now_us() - t0;
+}
+
+double median(std::vector<double> v) {
+  std::nth_element(v.begin(), v.begin() + std::ptrdiff_t(v.size() / 2), v.end());
+  return v[v.size() / 2];
+}
+
+// The host's stalls in one thread's jobs: the share of jobs 10 % or more over the median job,
+// and the share of the time they took beyond it.
+void stall_shares(const Alone& a, double& slow_share, double& excess_share) {
+  const double m = median(a.job_us);
+  double excess = 0;
+  int slow = 0;
+  for (const double t : a.job_us) {
+    if (t > 1.1 * m) ++slow, excess += t - m;
+  }
+  slow_share = double(slow) / double(a.job_us.size());
+  excess_share = excess / a.total_us;
+}
+
+// The fixed jobs, `rounds` times each kind in turn: per round and as medians, each kind's
+// rate against one thread (the faster CPU's, as tests/bench/dem_threads.sh reads it).
+void fixed_jobs(double work_us, int chunks, int rounds) {
+  const long iters = calibrate(work_us);
+  std::printf(
+      "\nfixed jobs of %.0f us (%ld multiply-adds), %d a run; rates against the faster "
+      "CPU alone:\n",
+      work_us, iters, chunks);
+  std::printf("%-6s %-9s %-9s %-13s %-13s %-9s %s\n", "round", "cpu0 us", "cpu1 us", "stalls cpu0",
+              "stalls cpu1", "joined", "no join");
+  segscale::core::Team team(2);
+  double x[2] = {1, 1};
+  auto job = [&](int q) { x[q] = chain(iters, x[q]); };
+  team.run(job);
+  std::vector<double> joined, free;
+  for (int r = 0; r < rounds; ++r) {
+    const Alone a0 = alone_on(0, iters, chunks), a1 = alone_on(1, iters, chunks);
+    const double t2 = us_per_job(chunks, [&] { team.run(job); }) * chunks;
+    const double tf = unjoined_us(iters, chunks);
+    const double t1 = std::min(a0.total_us, a1.total_us);
+    double s0, e0, s1, e1;
+    stall_shares(a0, s0, e0), stall_shares(a1, s1, e1);
+    joined.push_back(2 * t1 / t2), free.push_back(2 * t1 / tf);
+    std::printf("%-6d %-9.1f %-9.1f %4.1f%% %4.2f%%  %4.1f%% %4.2f%%  %-9.3f %.3f\n", r + 1,
+                a0.total_us / chunks, a1.total_us / chunks, 100 * s0, 100 * e0, 100 * s1, 100 * e1,
+                joined.back(), free.back());
+  }
+  chain_sink = x[0] + x[1];
+  std::printf("median: two threads joined after every job %.3fx one thread, with no join %.3fx\n",
+              median(joined), median(free));
+  std::printf("(stalls: jobs 10 %% or more over the median, and the time beyond it, as shares)\n");
 }
 
 }  // namespace
 
 int main(int argc, char** argv) {
   const int jobs = argc > 1 ? std::atoi(argv[1]) : 200000;
+  const double work_us = argc > 2 ? std::atof(argv[2]) : 200;
+  const int chunks = argc > 3 ? std::atoi(argv[3]) : 4000;
+  const int rounds = argc > 4 ? std::atoi(argv[4]) : 3;
+  // Each argument checked on its own, so that the message names the one that is wrong.
+  auto bad = [&](const char* name, int at, const char* range) {
+    std::fprintf(stderr, "team_bench: %s = %s is out of range (allowed: %s)\n", name, argv[at],
+                 range);
+    return 2;
+  };
+  if (jobs < 1) return bad("jobs", 1, "an integer >= 1");
+  if (!(work_us >= 1 && work_us <= 1e5)) return bad("work_us", 2, "1 to 100000");
+  if (chunks < 1) return bad("chunks", 3, "an integer >= 1");
+  if (rounds < 1) return bad("rounds", 4, "an integer >= 1");
   segscale::core::Team team(2);
   auto job = [](int q) { sink = q; };
   team.run(job);  // the worker started
@@ -89,4 +241,5 @@ int main(int argc, char** argv) {
     else
       std::printf("cache line hand-off: CPUs 0 and 1 not both usable here\n");
   }
+  if (std::thread::hardware_concurrency() >= 2) fixed_jobs(work_us, chunks, rounds);
 }
