@@ -10,7 +10,10 @@
 # at most). It prints two threads against the faster core alone (the strict reading), against
 # the mean of the two cores, and against the side-by-side pair, with the share of the loops'
 # time the threads spent waiting (Team::stats), per round and as medians, and the state hashes
-# every run ended with (one: no result depends on the thread count).
+# every run ended with (one: no result depends on the thread count). Last, the ceiling the host
+# itself allows two threads on the same day (build/team_bench: jobs of pure arithmetic as long
+# as the two-thread step just measured, joined after every job as the step is, and unjoined),
+# and the share of the joined ceiling the DEM's two threads reached.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 source tests/bench/bench_lib.sh
@@ -19,6 +22,7 @@ scale=${2:-paper}
 steps=${3:-3000}
 rounds=${4:-10}
 bench=${DEM_BENCH:-build/dem_bench}
+team_bench=${TEAM_BENCH:-build/team_bench}
 [ "$(nproc)" -ge 2 ] || { echo "dem_threads.sh: needs 2 CPUs, this machine has $(nproc)" >&2; exit 2; }
 work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
@@ -59,3 +63,11 @@ awk "$bench_awk"'{ for (c = 2; c <= 10; ++c) v[c, NR] = $c }
 # Results do not depend on the thread count (System::bounds_): every run ends in one state.
 echo "# state hashes over all runs, 1 and 2 threads: $(sort -u "$work/hashes.txt" | tr '\n' ' ')" \
   "($(sort -u "$work/hashes.txt" | wc -l) distinct; 1 expected)"
+# The host's ceiling: fixed jobs as long as a median two-thread step of the runs above.
+particles=$(sed -n 's/^# [^:]*: \([0-9]*\) particles.*/\1/p' "$work/t.txt" | head -1)
+ratio=$(awk "$bench_awk"'{ a[NR] = $8 } END { printf "%.4f", median(a, NR) }' "$work/rounds.txt")
+step_us=$(awk "$bench_awk"'{ a[NR] = $4 } END { printf "%.0f", 1e6 * '"$particles"' / median(a, NR) }' \
+  "$work/rounds.txt")
+"$team_bench" 1 "$step_us" 4000 3 | sed -n '/^fixed jobs/,$p' | tee "$work/team.txt"
+sed -n 's/^median: two threads joined after every job \([0-9.]*\)x.*/\1/p' "$work/team.txt" |
+  awk -v r="$ratio" '{ printf "# two threads reached %.3f of the host'"'"'s joined ceiling (%.3fx / %.3fx)\n", r / $1, r, $1 }'
