@@ -241,5 +241,12 @@ int main(int argc, char** argv) {
     else
       std::printf("cache line hand-off: CPUs 0 and 1 not both usable here\n");
   }
-  if (std::thread::hardware_concurrency() >= 2) fixed_jobs(work_us, chunks, rounds);
+  // The fixed jobs pin one thread to CPU 0 and one to CPU 1: both must be in this process's
+  // mask (under `taskset -c 0` the "two threads" would share one CPU).
+  cpu_set_t mask;
+  if (sched_getaffinity(0, sizeof mask, &mask) == 0 && CPU_ISSET(0, &mask) && CPU_ISSET(1, &mask))
+    fixed_jobs(work_us, chunks, rounds);
+  else
+    std::printf(
+        "\nfixed jobs: not run (they need CPUs 0 and 1, and this process may not use both)\n");
 }

@@ -9,10 +9,13 @@ foreach(f IN LISTS EXPECT_FILES)
     message(FATAL_ERROR "expected file ${f} to exist\nstderr:\n${err}")
   endif()
 endforeach()
-# Optional: STDOUT_REGEX must match the standard output; MATCH_FILE must exist and match
-# MATCH_REGEX.
+# Optional: STDOUT_REGEX must match the standard output, STDERR_REGEX the standard error;
+# MATCH_FILE must exist and match MATCH_REGEX.
 if(DEFINED STDOUT_REGEX AND NOT out MATCHES "${STDOUT_REGEX}")
   message(FATAL_ERROR "stdout does not match '${STDOUT_REGEX}':\n${out}")
+endif()
+if(DEFINED STDERR_REGEX AND NOT err MATCHES "${STDERR_REGEX}")
+  message(FATAL_ERROR "stderr does not match '${STDERR_REGEX}':\n${err}")
 endif()
 if(DEFINED MATCH_FILE)
   file(READ "${MATCH_FILE}" content)
