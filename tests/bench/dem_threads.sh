@@ -56,7 +56,9 @@ awk "$bench_awk"'{ for (c = 2; c <= 10; ++c) v[c, NR] = $c }
     for (c = 2; c <= 10; ++c) {
       for (i = 1; i <= n; ++i) a[i] = v[c, i]
       m = median(a, n)
-      printf c < 8 ? " %-11.4g" : " %-9.3f", m
+      if (c < 7) printf " %-11.4g", m  # the rates
+      else if (c == 7) printf " %-7.2g", m  # idle %
+      else printf " %-9.3f", m  # the ratios
     }
     printf "\n"
   }' "$work/rounds.txt"
