@@ -1,11 +1,11 @@
 // A fixed team of threads that runs one job at a time for the thread that owns it: a DEM step
 // over the particle ranges (pairs, body forces, kicks and drift: System::steps) runs as one
 // job, a neighbour rebuild's passes as a few. Starting and ending a job costs 0.7 to 0.95 us
-// here with the two vCPUs on separate dies, against 3.1 to 3.3 us for an OpenMP parallel
-// region on the same machine (2-core VM, empty jobs: build/team_bench), in a two-thread step
-// of the paper's cell of about 90 us:
-// the workers spin for a while after a job (the next one usually comes within microseconds),
-// then sleep until woken.
+// with the two vCPUs on separate dies, against 3.1 to 3.3 us for an OpenMP parallel region on
+// the same machine, and 0.50 to 0.71 us against 0.79 to 1.24 us on a day the two vCPUs handed
+// a cache line over in 64 to 74 ns (2-core VMs, empty jobs: build/team_bench), in a
+// two-thread step of the paper's sheared cell of about 200 us: the workers spin for a while
+// after a job (the next one usually comes within microseconds), then sleep until woken.
 //
 // OMP_WAIT_POLICY keeps the meaning operators know from OpenMP: PASSIVE makes waiting
 // threads sleep at once (for machines shared by several jobs, where a spinning thread takes a
