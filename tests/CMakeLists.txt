@@ -62,11 +62,11 @@ if(OpenMP_CXX_FOUND)
 endif()
 # team_bench refuses a bad argument by name (exit 2), and a short run prints every section.
 add_test(NAME bench.team_bench_refuses_bad_work
-  COMMAND ${CMAKE_COMMAND} -DEXPECTED=2 -DCMD=$<TARGET_FILE:team_bench> "-DARGS=10;0"
-          "-DSTDERR_REGEX=work_us = 0 is out of range \\(allowed: 1 to 100000\\)"
+  COMMAND ${CMAKE_COMMAND} -DEXPECTED=2 -DCMD=$<TARGET_FILE:team_bench> "-DARGS=--work-us;0"
+          "-DSTDERR_REGEX=--work-us 0: a number from 1 to 100000"
           -P ${CMAKE_CURRENT_SOURCE_DIR}/support/expect_exit.cmake)
 add_test(NAME bench.team_bench_short
-  COMMAND ${CMAKE_COMMAND} -DEXPECTED=0 -DCMD=$<TARGET_FILE:team_bench> "-DARGS=100;20;20;1"
+  COMMAND ${CMAKE_COMMAND} -DEXPECTED=0 -DCMD=$<TARGET_FILE:team_bench> "-DARGS=--jobs;100;--work-us;20;--chunks;20;--rounds;1"
           "-DSTDOUT_REGEX=core::Team, 2 members:.*(median: two threads joined after every job [0-9.]+x one thread, with no join [0-9.]+x|fixed jobs: not run)"
           -P ${CMAKE_CURRENT_SOURCE_DIR}/support/expect_exit.cmake)
 set_tests_properties(bench.team_bench_refuses_bad_work bench.team_bench_short PROPERTIES

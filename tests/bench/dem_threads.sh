@@ -70,6 +70,6 @@ particles=$(sed -n 's/^# [^:]*: \([0-9]*\) particles.*/\1/p' "$work/t.txt" | hea
 ratio=$(awk "$bench_awk"'{ a[NR] = $8 } END { printf "%.4f", median(a, NR) }' "$work/rounds.txt")
 step_us=$(awk "$bench_awk"'{ a[NR] = $4 } END { printf "%.0f", 1e6 * '"$particles"' / median(a, NR) }' \
   "$work/rounds.txt")
-"$team_bench" 1 "$step_us" 4000 3 | sed -n '/^fixed jobs/,$p' | tee "$work/team.txt"
+"$team_bench" --jobs 1 --work-us "$step_us" --chunks 4000 --rounds 3 | sed -n '/^fixed jobs/,$p' | tee "$work/team.txt"
 sed -n 's/^median: two threads joined after every job \([0-9.]*\)x.*/\1/p' "$work/team.txt" |
   awk -v r="$ratio" '{ printf "# two threads reached %.3f of the host'"'"'s joined ceiling (%.3fx / %.3fx)\n", r / $1, r, $1 }'

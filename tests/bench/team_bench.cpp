@@ -14,9 +14,9 @@
 // on the one that stalled. So "joined" is the most any one-job-a-step design can reach here
 // and "no join" what a step without a global join could (see the README's Performance).
 //
-//   team_bench [jobs] [work_us] [chunks] [rounds]
-//     jobs: empty jobs timed (200000); work_us: a fixed job's length (200);
-//     chunks: fixed jobs a run (4000); rounds: runs of each kind, in turn (3)
+//   team_bench [--jobs 200000] [--work-us 200] [--chunks 4000] [--rounds 3]
+//     --jobs: empty jobs timed; --work-us: a fixed job's length; --chunks: fixed jobs a run;
+//     --rounds: runs of each kind, in turn
 #include <pthread.h>
 #include <sched.h>
 
@@ -29,6 +29,7 @@
 #include <vector>
 
 #include "engine/core/team.h"
+#include "tests/bench/bench_args.h"
 #ifdef _OPENMP
 #include <omp.h>
 #endif
@@ -98,16 +99,23 @@ double now_us() {
       .count();
 }
 
-// Iterations of chain() that take about `us` microseconds on this CPU.
+// Iterations of chain() that take about `us` microseconds on this CPU: from the fastest of
+// three runs of 20 ms or more (a single run read a stall, or the clock still ramping up, as a
+// slower CPU, and the jobs came out a fifth shorter than asked).
 long calibrate(double us) {
   long iters = 1 << 16;
-  for (;;) {
+  double t = 0;
+  for (;; iters *= 2) {
     const double t0 = now_us();
     chain_sink = chain(iters, chain_sink);
-    const double t = now_us() - t0;
-    if (t > 20000) return std::max(1L, long(double(iters) * us / t));
-    iters *= 2;
+    if ((t = now_us() - t0) > 20000) break;
   }
+  for (int r = 0; r < 2; ++r) {
+    const double t0 = now_us();
+    chain_sink = chain(iters, chain_sink);
+    t = std::min(t, now_us() - t0);
+  }
+  return std::max(1L, long(double(iters) * us / t));
 }
 
 // One thread pinned to `cpu`, `chunks` jobs back to back: their total time and each job's.
@@ -153,9 +161,11 @@ double unjoined_us(long iters, int chunks) {
   return now_us() - t0;
 }
 
+// The middle value, or the mean of the middle two (as the benchmark scripts' median).
 double median(std::vector<double> v) {
-  std::nth_element(v.begin(), v.begin() + std::ptrdiff_t(v.size() / 2), v.end());
-  return v[v.size() / 2];
+  std::sort(v.begin(), v.end());
+  const std::size_t n = v.size();
+  return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
 }
 
 // The host's stalls in one thread's jobs: the share of jobs 10 % or more over the median job,
@@ -207,20 +217,16 @@ void fixed_jobs(double work_us, int chunks, int rounds) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  const int jobs = argc > 1 ? std::atoi(argv[1]) : 200000;
-  const double work_us = argc > 2 ? std::atof(argv[2]) : 200;
-  const int chunks = argc > 3 ? std::atoi(argv[3]) : 4000;
-  const int rounds = argc > 4 ? std::atoi(argv[4]) : 3;
-  // Each argument checked on its own, so that the message names the one that is wrong.
-  auto bad = [&](const char* name, int at, const char* range) {
-    std::fprintf(stderr, "team_bench: %s = %s is out of range (allowed: %s)\n", name, argv[at],
-                 range);
+  segscale::bench::Args args(
+      "team_bench",
+      "usage: team_bench [--jobs 200000] [--work-us 200] [--chunks 4000] [--rounds 3]\n",
+      {"--jobs", "--work-us", "--chunks", "--rounds"});
+  if (int rc = 0; !args.parse(argc, argv, rc)) return rc;
+  int jobs = 200000, chunks = 4000, rounds = 3;
+  double work_us = 200;
+  if (!args.number("--jobs", jobs, 1) || !args.number("--work-us", work_us, 1.0, 1e5) ||
+      !args.number("--chunks", chunks, 1) || !args.number("--rounds", rounds, 1))
     return 2;
-  };
-  if (jobs < 1) return bad("jobs", 1, "an integer >= 1");
-  if (!(work_us >= 1 && work_us <= 1e5)) return bad("work_us", 2, "1 to 100000");
-  if (chunks < 1) return bad("chunks", 3, "an integer >= 1");
-  if (rounds < 1) return bad("rounds", 4, "an integer >= 1");
   segscale::core::Team team(2);
   auto job = [](int q) { sink = q; };
   team.run(job);  // the worker started
