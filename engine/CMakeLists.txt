@@ -4,6 +4,7 @@ add_library(segscale_engine
   core/team.cpp
   dem/contact/linear_oscillator.cpp
   dem/system.cpp
+  dem/substeps.cpp
   analysis/profiles.cpp
   analysis/checkpoints.cpp
   analysis/scaling_fit.cpp

@@ -10,6 +10,9 @@
 //
 // Thread safety: one System is driven by one thread; it runs its own team of threads inside
 // step().
+//
+// Sources: system.cpp (lists, ranges, forces, steps), substeps.cpp (multiple time stepping for
+// a light intruder), and pair_law.h, the contact law for one pair that both evaluate.
 // Determinism: for a given state a step gives identical bits on any number of threads, and
 // whichever thread ran which range: every sum is added in the order one thread adds it (see
 // bounds_), every other reduction is exact or a maximum.
