@@ -61,15 +61,15 @@ awk "$bench_awk"'{ for (c = 2; c <= 10; ++c) v[c, NR] = $c }
       else printf " %-9.3f", m  # the ratios
     }
     printf "\n"
-  }' "$work/rounds.txt"
+  }' "$work/rounds.txt" | tee "$work/median.txt"
 # Results do not depend on the thread count (System::bounds_): every run ends in one state.
 echo "# state hashes over all runs, 1 and 2 threads: $(sort -u "$work/hashes.txt" | tr '\n' ' ')" \
   "($(sort -u "$work/hashes.txt" | wc -l) distinct; 1 expected)"
 # The host's ceiling: fixed jobs as long as a median two-thread step of the runs above.
 particles=$(sed -n 's/^# [^:]*: \([0-9]*\) particles.*/\1/p' "$work/t.txt" | head -1)
-ratio=$(awk "$bench_awk"'{ a[NR] = $8 } END { printf "%.4f", median(a, NR) }' "$work/rounds.txt")
-step_us=$(awk "$bench_awk"'{ a[NR] = $4 } END { printf "%.0f", 1e6 * '"$particles"' / median(a, NR) }' \
-  "$work/rounds.txt")
+# From the median row above: two threads against the faster core, and the two-thread rate.
+ratio=$(awk '{ print $8 }' "$work/median.txt")
+step_us=$(awk -v n="$particles" '{ printf "%.0f", 1e6 * n / $4 }' "$work/median.txt")
 "$team_bench" --jobs 1 --work-us "$step_us" --chunks 4000 --rounds 3 | sed -n '/^fixed jobs/,$p' | tee "$work/team.txt"
 sed -n 's/^median: two threads joined after every job \([0-9.]*\)x.*/\1/p' "$work/team.txt" |
   awk -v r="$ratio" '{ printf "# two threads reached %.3f of the host'"'"'s joined ceiling (%.3fx / %.3fx)\n", r / $1, r, $1 }'
