@@ -72,7 +72,16 @@ done
 check "dem job running" running "$s"
 ok=$(seq 200 | xargs -P 50 -I{} curl -s -o /dev/null -w '%{http_code}\n' "${auth[@]}" "$url/v1/jobs/$dem" | grep -c '^200$')
 check "200 concurrent status requests" 200 "$ok"
-sleep 4  # let it write a snapshot or two
+# Killed once it is well into its shear (snapshots every 5 % of it), not after a fixed sleep:
+# on a fast machine the job finished within the 4 s this test once slept, and nothing was
+# resumed. Up to 60 s: a sanitizer build runs it several times slower.
+for _ in $(seq 600); do
+  read -r s frac < <(curl -s "${auth[@]}" "$url/v1/jobs/$dem" | python3 -c 'import json,sys; j=json.load(sys.stdin); print(j["state"], j["progress"]["fraction"])')
+  [ "$s" != running ] && break
+  python3 -c "import sys; sys.exit(0 if $frac >= 0.4 else 1)" && break
+  sleep 0.1
+done
+check "dem job killed while running, past its first snapshots" running "$s"
 kill -9 $pid; wait $pid 2>/dev/null
 start
 "$bin" wait "$dem" --server "$url" --token secret-token > "$work/dem.json"
