@@ -26,8 +26,8 @@ class Writer {
   void pod(const T& v) {
     buf_.append(reinterpret_cast<const char*>(&v), sizeof v);
   }
-  template <class T>
-  void vec(const std::vector<T>& v) {
+  template <class T, class A>
+  void vec(const std::vector<T, A>& v) {
     pod<std::uint64_t>(v.size());
     // An empty vector's data() may be null, which memcpy and append must never see.
     if (!v.empty()) buf_.append(reinterpret_cast<const char*>(v.data()), v.size() * sizeof(T));
@@ -51,8 +51,8 @@ class Reader {
     std::memcpy(&v, b_.data() + pos_, sizeof v);
     pos_ += sizeof v;
   }
-  template <class T>
-  void vec(std::vector<T>& v) {
+  template <class T, class A>
+  void vec(std::vector<T, A>& v) {
     std::uint64_t n = 0;
     pod(n);
     need(n * sizeof(T));

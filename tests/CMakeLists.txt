@@ -35,6 +35,7 @@ segscale_cli_test(check_bad_flag 2 check --no-such-flag)
 segscale_cli_test(presets 0 presets)
 
 segscale_test(team_test engine/core/team_test.cpp segscale_engine)
+segscale_test(line_aligned_test engine/core/line_aligned_test.cpp segscale_engine)
 segscale_test(geometry_test engine/dem/geometry_test.cpp segscale_engine)
 segscale_test(system_test engine/dem/system_test.cpp segscale_engine)
 segscale_test(shear_cell_test engine/dem/shear_cell_test.cpp segscale_engine)

@@ -19,6 +19,17 @@ namespace segscale::dem {
 using namespace detail;  // the pair law (pair_law.h)
 namespace {
 
+// i rounded to the nearest multiple of a cache line's doubles, at most n, and n itself for n:
+// where a range or part of the particles starts, so that no line of a column (each starts a
+// line: Particles) holds two ranges' particles, which both threads wrote, each write taking
+// the line from the other core: two threads 1.029x with these bounds against the same
+// aligned columns split anywhere (paper L2, 10 paired rounds, 10 won; AMD EPYC VM whose two
+// vCPUs are 180 ns apart, a line's one-way trip).
+std::size_t on_line(std::size_t i, std::size_t n) {
+  constexpr std::size_t k = core::kCacheLine / sizeof(double);
+  return i >= n ? n : std::min(n, (i + k / 2) / k * k);
+}
+
 // The touching pairs of a run of list rows, gathered into contiguous arrays (one range's
 // scratch, inside System::batch_): the pair loop runs the contact law over them as one loop
 // with no branches and no indirection, which the compiler vectorises (two contacts per
@@ -570,7 +581,7 @@ void System::initialise() {
   // Cells are sized for the ordinary particles: those up to the 95th percentile radius (plus 5
   // %). A rare big particle (one 6 mm intruder among 1.5 mm grains) searches a wider block of
   // cells itself, so it never inflates the cells, and the cost, of the bulk's search.
-  std::vector<double> sorted_r = st_.p.radius;
+  std::vector<double> sorted_r(st_.p.radius.begin(), st_.p.radius.end());
   std::sort(sorted_r.begin(), sorted_r.end());
   const std::size_t n = sorted_r.size();
   st_.r_cell_m = n ? 1.05 * sorted_r[std::min(n - 1, (n * 95) / 100)] : 0;
@@ -669,7 +680,7 @@ bool System::needs_rebuild() {
   return rebuild;
 }
 
-std::pair<double, double> System::column_range(const std::vector<double>& v) {
+std::pair<double, double> System::column_range(std::span<const double> v) {
   std::array<double, kWorkParts> lo, hi;
   run_equal_parts(v.size(), kWorkParts, [&](int t, std::size_t b, std::size_t e) {
     double l = INFINITY, h = -INFINITY;
@@ -774,7 +785,7 @@ void System::balance_ranges(bool work_known) {
   bounds_[0] = 0;
   const auto& nl = st_.list;
   if (nl.start.size() != n + 1 || st_.ref_x.size() != n || nt == 1) {
-    for (std::size_t t = 1; t < nt; ++t) bounds_[t] = n * t / nt;
+    for (std::size_t t = 1; t < nt; ++t) bounds_[t] = on_line(n * t / nt, n);
   } else {
     // Work of particle i (kWork*: the sheared upper half of a cell has more contacts per
     // entry). Touching is judged at the positions of the rebuild, which are part of the state;
@@ -807,7 +818,7 @@ void System::balance_ranges(bool work_known) {
       frac += share_[t - 1];
       const double target = work[n] * frac;
       while (i < n && work[i] < target) ++i;
-      bounds_[t] = i;
+      bounds_[t] = on_line(i, n);
     }
   }
   lid_idx_.resize(nt);
@@ -983,7 +994,7 @@ void System::run_ranges(int nr, B&& begin, F&& f) {
 template <class F>
 void System::run_equal_parts(std::size_t n, int parts, F&& f) {
   run_ranges(
-      parts, [n, parts](int t) { return n * std::size_t(t) / std::size_t(parts); }, f);
+      parts, [n, parts](int t) { return on_line(n * std::size_t(t) / std::size_t(parts), n); }, f);
 }
 
 void System::permute(const std::vector<std::int32_t>& perm) {
@@ -1562,16 +1573,19 @@ void System::pack_positions() {
   // One copy of xyzr_ and none of motion_ on one thread (see xyzr_): zero-filled, unused ones
   // would be resident memory.
   const std::size_t copies = threads_ > 1 ? 2 : 1;
-  const std::size_t xyzr_size = 4 * n * copies + 4, motion_size = threads_ > 1 ? 16 * n + 8 : 0;
+  // The second copy starts on a line too: n rounded up to a line's particles (two a line).
+  const std::size_t stride = 4 * (n + n % 2);
+  const std::size_t xyzr_size = stride * copies + 8, motion_size = threads_ > 1 ? 16 * n + 8 : 0;
   if (xyzr_buf_.size() != xyzr_size || motion_buf_.size() != motion_size) {
-    // xyzr 32-byte aligned, so that a particle's four values never straddle two cache lines;
-    // motion_ 64-byte aligned: one line a particle.
+    // xyzr 64-byte aligned, so that a particle's four values never straddle two cache lines
+    // and no line holds two ranges' particles (see bounds_); motion_ 64-byte aligned: one line
+    // a particle.
     xyzr_buf_.assign(xyzr_size, 0.0), motion_buf_.assign(motion_size, 0.0);
     auto align = [](double* q, std::uintptr_t a) {
       return reinterpret_cast<double*>((reinterpret_cast<std::uintptr_t>(q) + a - 1) & ~(a - 1));
     };
-    xyzr_[0] = align(xyzr_buf_.data(), 32);
-    xyzr_[1] = copies > 1 ? xyzr_[0] + 4 * n : xyzr_[0];
+    xyzr_[0] = align(xyzr_buf_.data(), 64);
+    xyzr_[1] = copies > 1 ? xyzr_[0] + stride : xyzr_[0];
     motion_[0] = motion_size ? align(motion_buf_.data(), 64) : nullptr;
     motion_[1] = motion_size ? motion_[0] + 8 * n : nullptr;
   }

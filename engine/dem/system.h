@@ -24,8 +24,10 @@
 #include <cstdint>
 #include <limits>
 #include <memory>
+#include <span>
 #include <vector>
 
+#include "engine/core/line_aligned.h"
 #include "engine/core/team.h"
 #include "engine/dem/contact/tangential.h"
 
@@ -37,10 +39,13 @@ inline bool is_wall(Role r) {
   return r == Role::kBottomWall || r == Role::kTopWall;
 }
 
+// Each column starts on a cache line (core::LineVector): the ranges of the step's threads begin
+// at multiples of a line's particles (see bounds_), so no line of a column is written by two.
 struct Particles {
-  std::vector<double> x, y, z, vx, vy, vz, wx, wy, wz;
-  std::vector<double> fx, fy, fz, tx, ty, tz;
-  std::vector<double> radius, mass, inv_mass, inv_inertia;
+  using Column = core::LineVector<double>;
+  Column x, y, z, vx, vy, vz, wx, wy, wz;
+  Column fx, fy, fz, tx, ty, tz;
+  Column radius, mass, inv_mass, inv_inertia;
   std::vector<Role> role;
   std::vector<std::uint8_t> species;  // 0 small, 1 large
   std::size_t size() const { return x.size(); }
@@ -79,7 +84,7 @@ struct NeighborList {
 struct SystemState {
   Particles p;
   NeighborList list;
-  std::vector<double> ref_x, ref_y, ref_z;
+  Particles::Column ref_x, ref_y, ref_z;
   // Each rebuild-test layer's mean streamwise drift since the rebuild at the last step, and its
   // change over that step: the next step's test extrapolates from them (see needs_rebuild).
   std::vector<double> drift_u_m, drift_du_m;
@@ -192,7 +197,7 @@ class System {
   void assign_layers();
   // The smallest and largest value of v (a NaN is skipped: std::min and std::max keep their
   // first argument against it), over parts on the threads: the same for any split.
-  std::pair<double, double> column_range(const std::vector<double>& v);
+  std::pair<double, double> column_range(std::span<const double> v);
   // work_known: right after a rebuild, work_ holds each particle's work (the search's count)
   // and owner_ and touched_ fit the new list (the rebuild fills them on its threads).
   void balance_ranges(bool work_known = false);
@@ -310,12 +315,13 @@ class System {
   bool diverged_ = false;
   // Range t (one per thread: threads_ of them) is particles [bounds_[t], bounds_[t+1]), split so
   // that the ranges take the same time (balance_ranges: the work model, corrected by each range's
-  // measured time), recomputed at each rebuild. A range writes its own particles alone: it
-  // adds its own rows' pairs (a pair is listed in the row of its lower index, bar big and
-  // sub-stepped particles' pairs) into both particles where both are its own, and evaluates
-  // the pairs of other ranges' rows that reach its particles a second time, as ghosts, for its
-  // own side. Every sum is kept in the order one thread adds it, so that results do not depend
-  // on the split, and so not on the thread count (bit for bit): one thread runs the list
+  // measured time), recomputed at each rebuild, each bound a multiple of a cache line's doubles
+  // (on_line in system.cpp: no line of a column holds two ranges' particles). A range writes its
+  // own particles alone: it adds its own rows' pairs (a pair is listed in the row of its lower
+  // index, bar big and sub-stepped particles' pairs) into both particles where both are its own,
+  // and evaluates the pairs of other ranges' rows that reach its particles a second time, as
+  // ghosts, for its own side. Every sum is kept in the order one thread adds it, so that results do
+  // not depend on the split, and so not on the thread count (bit for bit): one thread runs the list
   // backwards, from its last entry to its first, so a particle's terms come in the order of
   // the entries that list it, descending; a range runs its ghosts from higher ranges' rows (a
   // big particle's), its own rows, then its ghosts from lower ranges' rows, each backwards.
@@ -407,9 +413,9 @@ class System {
   // Per particle: 1 where step() kicks and drifts it and the force pass adds its body forces,
   // 0 for a wall (the lid's move with the lid) or a sub-stepped particle: a mask for selects,
   // so that those loops have no branch and vectorise.
-  std::vector<double> free_;
+  Particles::Column free_;
   std::vector<double> xyzr_buf_, motion_buf_;  // pack_positions' arrays, plus room to align
-  double* xyzr_[2] = {nullptr, nullptr};       // into xyzr_buf_, 32-byte aligned
+  double* xyzr_[2] = {nullptr, nullptr};       // into xyzr_buf_, 64-byte aligned
   double* motion_[2] = {nullptr, nullptr};     // into motion_buf_, 64-byte aligned
   int cur_ = 0;                                // the current copies
   bool packed_ = false;  // whether xyzr_ holds every particle's current position

@@ -127,7 +127,10 @@ dem::ShearCellState tile(const dem::ShearCellState& s, double L, double W, int n
   // An empty list and reference positions a metre off: the first step rebuilds the list.
   t.system.list = dem::NeighborList{};
   t.system.list.start.assign(n + 1, 0);
-  t.system.ref_x = t.system.p.x, t.system.ref_y = t.system.p.y, t.system.ref_z = t.system.p.z;
+  const auto& q_p = t.system.p;
+  t.system.ref_x.assign(q_p.x.begin(), q_p.x.end()),
+      t.system.ref_y.assign(q_p.y.begin(), q_p.y.end());
+  t.system.ref_z.assign(q_p.z.begin(), q_p.z.end());
   for (auto& z : t.system.ref_z) z += 1.0;
   t.system.lid.mass_kg *= nx * ny;
   t.system.lid.load_n *= nx * ny;

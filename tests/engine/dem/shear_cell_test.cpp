@@ -80,7 +80,7 @@ TEST(ShearCell, SmallestGrainCannotCrossTheBottomWall) {
 
 std::vector<double> positions(const ShearCell& c) {
   const auto& p = c.system().particles();
-  std::vector<double> v(p.x);
+  std::vector<double> v(p.x.begin(), p.x.end());
   v.insert(v.end(), p.y.begin(), p.y.end());
   v.insert(v.end(), p.z.begin(), p.z.end());
   v.insert(v.end(), p.wx.begin(), p.wx.end());
@@ -228,7 +228,7 @@ void expect_reordering_changes_only_labels(const char* preset, int substeps) {
   };
   const Particles a = run(false), b = run(true);
   EXPECT_NE(a.z, b.z);  // the labels did change
-  auto sorted = [](std::vector<double> v) {
+  auto sorted = [](Particles::Column v) {
     std::sort(v.begin(), v.end());
     return v;
   };

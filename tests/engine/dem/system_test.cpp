@@ -289,7 +289,8 @@ std::vector<double> gas_heights(const Particles& p, int threads, bool in_turn = 
   s.set_threads(threads, in_turn);
   s.initialise();
   for (int k = 0; k < 3000; ++k) s.step();
-  return s.particles().z;
+  const auto& z = s.particles().z;
+  return {z.begin(), z.end()};
 }
 
 TEST(Determinism, AnyThreadCountGivesTheBitsOfOne) {
@@ -351,7 +352,7 @@ TEST(Determinism, FourWideDistanceTestGivesTheBitsOfTheScalarOne) {
   const bool avx2 = set_wide_distance_test(true);
   const auto wide = run(true), scalar = run(false);
   EXPECT_EQ(wide, scalar) << (avx2 ? "four-wide against scalar" : "scalar against scalar");
-  EXPECT_NE(wide[1], std::vector<double>(p.z)) << "nothing moved";
+  EXPECT_NE(wide[1], p.z) << "nothing moved";
 }
 
 // restore() into a system that has moved on since the snapshot: what the step derives from the
@@ -502,7 +503,7 @@ TEST(Determinism, StepsInOneCallAreThoseOfOneCallEach) {
     EXPECT_EQ(s.steps(), total);
     EXPECT_GT(s.rebuilds(), 2);  // else the reordering was not exercised
     auto q = s.particles();
-    std::vector<double> all = q.x;
+    std::vector<double> all(q.x.begin(), q.x.end());
     for (const auto* v : {&q.y, &q.z, &q.vx, &q.vz, &q.wy})
       all.insert(all.end(), v->begin(), v->end());
     all.push_back(s.lid().vz_mps), all.push_back(s.lid().ref_z_m);
