@@ -21,11 +21,16 @@ struct LineAligned {
   LineAligned() = default;
   template <class U>
   LineAligned(const LineAligned<U>&) noexcept {}
+  // Whole lines: no other block starts in a block's last line.
+  static std::size_t bytes(std::size_t n) {
+    return (n * sizeof(T) + kCacheLine - 1) / kCacheLine * kCacheLine;
+  }
   T* allocate(std::size_t n) {
-    return static_cast<T*>(::operator new(n * sizeof(T), std::align_val_t(kCacheLine)));
+    if (n > (std::size_t(-1) - kCacheLine) / sizeof(T)) throw std::bad_array_new_length();
+    return static_cast<T*>(::operator new(bytes(n), std::align_val_t(kCacheLine)));
   }
   void deallocate(T* q, std::size_t n) noexcept {
-    ::operator delete(q, n * sizeof(T), std::align_val_t(kCacheLine));
+    ::operator delete(q, bytes(n), std::align_val_t(kCacheLine));
   }
   template <class U>
   bool operator==(const LineAligned<U>&) const noexcept {

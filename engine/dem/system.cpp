@@ -50,7 +50,7 @@ struct ContactBatch {
   // ten run-time alias checks).
   double* base;
   std::int32_t *k, *i, *j;
-  ContactBatch(std::vector<double>& buf, std::vector<std::int32_t>& idx) {
+  ContactBatch(core::LineVector<double>& buf, core::LineVector<std::int32_t>& idx) {
     buf.resize(kFields * kSize), idx.resize(3 * kSize);
     base = buf.data(), k = idx.data(), i = k + kSize, j = i + kSize;
   }

@@ -76,8 +76,8 @@ struct Lid {
 // Half neighbour list in CSR form: partners of i are partner[start[i] .. start[i+1]). History
 // xi of each entry is kept only when the law has a tangential spring.
 struct NeighborList {
-  std::vector<std::int32_t> start, partner;
-  std::vector<double> hx, hy, hz;
+  core::LineVector<std::int32_t> start, partner;
+  core::LineVector<double> hx, hy, hz;
 };
 
 // Everything needed to continue a run on the identical trajectory.
@@ -341,8 +341,8 @@ class System {
   // while that is being written. Built with the ranges (index_ranges).
   struct Ghosts {
     std::vector<std::int32_t> owner, partner;
-    std::vector<double> hx, hy, hz;
-    std::vector<std::uint8_t> touched;
+    core::LineVector<double> hx, hy, hz;
+    core::LineVector<std::uint8_t> touched;
     std::int32_t below = 0;
   };
   std::vector<Ghosts> ghosts_;
@@ -375,7 +375,10 @@ class System {
   std::vector<double> share_;
   // What a range's job writes besides its particles, read by the calling thread after it:
   // each range's in cache lines of its own (side by side in one line, each write took the
-  // line from the core that wrote it last).
+  // line from the core that wrote it last), its vectors' blocks too, as the batches', the
+  // ghosts' and the list's (core::LineVector: whole lines, where malloc put two ranges' small
+  // blocks in one line): two threads 1.019x (paper L2, 10 paired rounds, 10 won; one thread
+  // 0.996, 8 rounds, 3 won), on top of the particle columns' lines.
   struct alignas(64) RangeOut {
     double max_overlap = 0;  // the largest overlap / smaller diameter of its pairs
     double vmax2 = 0;        // the largest squared speed of its particles but sub-stepped ones
@@ -383,13 +386,13 @@ class System {
     // Its contacts' (z_i, z_j, fx, fz) for the plane sums (not the last range's: it adds its
     // own), added after the pair loop from the last range down, the pair loop's order on one
     // thread.
-    std::vector<std::array<double, 4>> plane_rec;
-    std::vector<double> lid_vals;  // the lid's terms, in index order
+    core::LineVector<std::array<double, 4>> plane_rec;
+    core::LineVector<double> lid_vals;  // the lid's terms, in index order
     // Per layer: the sum of streamwise drifts and the largest squared deviation from the
     // predicted drift, measured while the particles are moved (one pass, no second read).
     // Sums of drifts rounded to a grid (on_grid in geometry.h): exact, so the same for any
     // split of the particles into ranges, and so the same rebuilds (see bounds_).
-    std::vector<double> layer_sum, layer_dev;
+    core::LineVector<double> layer_sum, layer_dev;
   };
   std::vector<RangeOut> range_out_;
   std::vector<std::vector<std::int32_t>> lid_idx_;  // per range: the lid's particles, ascending
@@ -400,15 +403,15 @@ class System {
   std::vector<std::uint8_t> search_flags_;          // per particle, rebuilt at every rebuild
   std::vector<std::vector<std::int32_t>> search_parts_;  // per search part: its partners
   // Per range: the pair loop's batch of touching pairs (ContactBatch in system.cpp).
-  std::vector<std::vector<double>> batch_;
-  std::vector<std::vector<std::int32_t>> batch_idx_;
+  std::vector<core::LineVector<double>> batch_;
+  std::vector<core::LineVector<std::int32_t>> batch_idx_;
   // Per list entry: the particle whose row it is in (so that the pair loop runs over entries,
   // not rows); per range: its runs of entries [runs_[t][2q], runs_[t][2q+1]), which are its
   // rows less a sub-stepped particle's. Both rebuilt with the ranges.
-  std::vector<std::int32_t> owner_;
+  core::LineVector<std::int32_t> owner_;
   // Per list entry: 1 where the pair touched when last evaluated, so may have a history
   // (derived from the histories at every rebuild and restore, then kept by the pair loop).
-  std::vector<std::uint8_t> touched_;
+  core::LineVector<std::uint8_t> touched_;
   std::vector<std::vector<std::int32_t>> runs_;
   // Per particle: 1 where step() kicks and drifts it and the force pass adds its body forces,
   // 0 for a wall (the lid's move with the lid) or a sub-stepped particle: a mask for selects,
@@ -439,7 +442,7 @@ class System {
   // (derived from the state, so restore() recomputes them). big_ lists the particles larger
   // than the cells are sized for, with the number of layers their pairs may span.
   double layer_dz_m_ = 1;
-  std::vector<std::int32_t> layer_;
+  core::LineVector<std::int32_t> layer_;
   std::vector<std::pair<std::int32_t, int>> big_;
   int lid_lo_ = 0, lid_hi_ = -1;  // geometric layers the lid's particles sit in
   std::vector<int> layer_n_;
