@@ -19,7 +19,7 @@ namespace segscale::dem {
 using namespace detail;  // the pair law (pair_law.h)
 namespace {
 
-// i rounded to the nearest multiple of a cache line's doubles, at most n, and n itself for n:
+// i rounded to the nearest multiple of a cache line's doubles, at most n (n for i >= n):
 // where a range or part of the particles starts, so that no line of a column (each starts a
 // line: Particles) holds two ranges' particles, which both threads wrote, each write taking
 // the line from the other core: two threads 1.029x with these bounds against the same

@@ -127,10 +127,10 @@ dem::ShearCellState tile(const dem::ShearCellState& s, double L, double W, int n
   // An empty list and reference positions a metre off: the first step rebuilds the list.
   t.system.list = dem::NeighborList{};
   t.system.list.start.assign(n + 1, 0);
-  const auto& q_p = t.system.p;
-  t.system.ref_x.assign(q_p.x.begin(), q_p.x.end()),
-      t.system.ref_y.assign(q_p.y.begin(), q_p.y.end());
-  t.system.ref_z.assign(q_p.z.begin(), q_p.z.end());
+  const auto& tp = t.system.p;
+  t.system.ref_x.assign(tp.x.begin(), tp.x.end());
+  t.system.ref_y.assign(tp.y.begin(), tp.y.end());
+  t.system.ref_z.assign(tp.z.begin(), tp.z.end());
   for (auto& z : t.system.ref_z) z += 1.0;
   t.system.lid.mass_kg *= nx * ny;
   t.system.lid.load_n *= nx * ny;
