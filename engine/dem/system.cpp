@@ -1575,18 +1575,14 @@ void System::pack_positions() {
   const std::size_t copies = threads_ > 1 ? 2 : 1;
   // The second copy starts on a line too: n rounded up to a line's particles (two a line).
   const std::size_t stride = 4 * (n + n % 2);
-  const std::size_t xyzr_size = stride * copies + 8, motion_size = threads_ > 1 ? 16 * n + 8 : 0;
+  const std::size_t xyzr_size = stride * copies, motion_size = threads_ > 1 ? 16 * n : 0;
   if (xyzr_buf_.size() != xyzr_size || motion_buf_.size() != motion_size) {
-    // xyzr 64-byte aligned, so that a particle's four values never straddle two cache lines
-    // and no line holds two ranges' particles (see bounds_); motion_ 64-byte aligned: one line
-    // a particle.
+    // On lines (LineVector), so that a particle's four values never straddle two cache lines
+    // and no line holds two ranges' particles (see bounds_); motion_: one line a particle.
     xyzr_buf_.assign(xyzr_size, 0.0), motion_buf_.assign(motion_size, 0.0);
-    auto align = [](double* q, std::uintptr_t a) {
-      return reinterpret_cast<double*>((reinterpret_cast<std::uintptr_t>(q) + a - 1) & ~(a - 1));
-    };
-    xyzr_[0] = align(xyzr_buf_.data(), 64);
+    xyzr_[0] = xyzr_buf_.data();
     xyzr_[1] = copies > 1 ? xyzr_[0] + stride : xyzr_[0];
-    motion_[0] = motion_size ? align(motion_buf_.data(), 64) : nullptr;
+    motion_[0] = motion_size ? motion_buf_.data() : nullptr;
     motion_[1] = motion_size ? motion_[0] + 8 * n : nullptr;
   }
   run_equal_parts(n, kWorkParts, [&](int, std::size_t b, std::size_t e) { pack(b, e, cur_); });

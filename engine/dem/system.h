@@ -417,10 +417,10 @@ class System {
   // 0 for a wall (the lid's move with the lid) or a sub-stepped particle: a mask for selects,
   // so that those loops have no branch and vectorise.
   Particles::Column free_;
-  std::vector<double> xyzr_buf_, motion_buf_;  // pack_positions' arrays, plus room to align
-  double* xyzr_[2] = {nullptr, nullptr};       // into xyzr_buf_, 64-byte aligned
-  double* motion_[2] = {nullptr, nullptr};     // into motion_buf_, 64-byte aligned
-  int cur_ = 0;                                // the current copies
+  core::LineVector<double> xyzr_buf_, motion_buf_;  // pack_positions' arrays
+  double* xyzr_[2] = {nullptr, nullptr};            // into xyzr_buf_
+  double* motion_[2] = {nullptr, nullptr};          // into motion_buf_
+  int cur_ = 0;                                     // the current copies
   bool packed_ = false;  // whether xyzr_ holds every particle's current position
   // Sub-stepped particles (multiple time stepping), in index order; derived from the roles.
   int substeps_ = 1;

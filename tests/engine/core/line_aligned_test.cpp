@@ -11,7 +11,7 @@
 namespace segscale::core {
 namespace {
 
-bool on_line(const void* q) {
+bool starts_line(const void* q) {
   return reinterpret_cast<std::uintptr_t>(q) % kCacheLine == 0;
 }
 
@@ -19,20 +19,20 @@ TEST(LineVector, EveryBlockStartsOnACacheLine) {
   LineVector<double> v;
   for (int i = 0; i < 5000; ++i) {
     v.push_back(i);
-    ASSERT_TRUE(on_line(v.data())) << "after " << i + 1 << " elements";
+    ASSERT_TRUE(starts_line(v.data())) << "after " << i + 1 << " elements";
   }
   const LineVector<double> copy = v;
-  EXPECT_TRUE(on_line(copy.data()));
+  EXPECT_TRUE(starts_line(copy.data()));
   EXPECT_EQ(copy, v);
   LineVector<double> moved = std::move(v);
-  EXPECT_TRUE(on_line(moved.data()));
+  EXPECT_TRUE(starts_line(moved.data()));
   moved.assign(3, 1.5);
   moved.shrink_to_fit();
-  EXPECT_TRUE(on_line(moved.data()));
+  EXPECT_TRUE(starts_line(moved.data()));
   // Small blocks too: malloc gives 16 bytes, so a one-element block is the likeliest miss.
   for (int k = 0; k < 64; ++k) {
     LineVector<char> c(1);
-    EXPECT_TRUE(on_line(c.data()));
+    EXPECT_TRUE(starts_line(c.data()));
   }
 }
 
