@@ -8,7 +8,14 @@
 #include <numbers>
 #include <utility>
 #if defined(__x86_64__) && defined(__GNUC__)
-#include <immintrin.h>  // the four-wide distance test's lane mask (find_touching_wide)
+// The distance test's lane masks and AVX-512 lanes (find_touching_wide, find_touching_8). GCC
+// 12's AVX-512 intrinsics pass an undefined vector as the unused merge source, which its
+// -Wmaybe-uninitialized reports inside the header (GCC bug 105593, fixed in 13): ignored for
+// the header's own lines only.
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
+#include <immintrin.h>
+#pragma GCC diagnostic pop
 #endif
 
 #include "engine/dem/contact/normal.h"
@@ -263,6 +270,18 @@ template <bool kTangential>
 }
 
 #ifdef SEGSCALE_X86_MULTIVERSION
+// The wide tests' pairs that parted, whose histories end: among lanes entries first .. first +
+// lanes - 1, those whose touched byte (had, in memory order) was set and is not now.
+inline void clear_parted(int lanes, std::uint64_t had, std::uint64_t now, std::int32_t first,
+                         double* __restrict hx, double* __restrict hy, double* __restrict hz) {
+  for (int b = 0; b < lanes; ++b) {
+    if ((had >> (8 * b) & 0xff) != 0 && !(now >> (8 * b) & 0xff)) {
+      const std::int32_t e = first + b;
+      hx[e] = hy[e] = hz[e] = 0;
+    }
+  }
+}
+
 // The four-wide part of find_touching_in (AVX2 only: in SSE2 registers the same code ran 2.3x
 // slower than scalar): groups of four entries, one per lane, four particles' loads transposed
 // into the lanes' x, y, z and r, while the batch has room for four; the scalar loop finishes.
@@ -332,14 +351,7 @@ template <bool kTangential>
     // contacts a particle) that test saved 13 %; a production run shears a dense bed.
     if constexpr (kTangential) {
       const std::uint32_t now = kLanePack.flag_bytes[m];
-      if (__builtin_expect((had & ~now) != 0, 0)) {  // pairs that parted: their histories end
-        for (int q = 0; q < 4; ++q) {
-          if ((had >> (8 * q) & 0xff) != 0 && !(m >> q & 1)) {
-            const std::int32_t e = k - 4 + q;
-            hx[e] = hy[e] = hz[e] = 0;
-          }
-        }
-      }
+      if (__builtin_expect((had & ~now) != 0, 0)) clear_parted(4, had, now, k - 4, hx, hy, hz);
       __builtin_memcpy(touched + (k - 4), &now, sizeof now);
     }
     V4m lanes;
@@ -362,13 +374,106 @@ template <bool kTangential>
   n_io = n;
   return k;
 }
+// The eight-wide part of find_touching_in (AVX-512: F for the 512-bit lanes and their masks,
+// VL for the index vectors' left-pack, BMI2 for the touched flags), ahead of the four-wide
+// one: the same arithmetic lane for lane (min_image by the same comparisons, one subtraction
+// or addition, no fused multiply-add), so the same bits. Lane q holds entry k - 1 - q (the
+// loop's descending order), so that the touching lanes, packed to the front in lane order
+// by one compress per field, come in settle()'s order.
+#define SEGSCALE_AVX512_TEST gnu::target("avx512f,avx512vl,avx512dq,bmi2,avx2")
+// (Functions, not lambdas, for the vectors: a lambda does not take its caller's target.)
+// Rows (x, y, z, r) of particles e[0], e[-1], ..., e[-7] into the lanes of x, y, z and r:
+// rows q and q + 4 share a register, then two unpacks and two two-source permutes a field.
+[[SEGSCALE_AVX512_TEST, gnu::always_inline]] inline void transpose8(const double* __restrict xyzr,
+                                                                    const std::int32_t* e,
+                                                                    __m512d& x, __m512d& y,
+                                                                    __m512d& z, __m512d& r) {
+  __m512d p[4];
+  for (int q = 0; q < 4; ++q) {
+    const __m256d a = _mm256_loadu_pd(xyzr + 4 * std::size_t(e[-q]));
+    const __m256d b = _mm256_loadu_pd(xyzr + 4 * std::size_t(e[-q - 4]));
+    p[q] = _mm512_insertf64x4(_mm512_castpd256_pd512(a), b, 1);
+  }
+  const __m512i lo = _mm512_setr_epi64(0, 1, 8, 9, 4, 5, 12, 13);
+  const __m512i hi = _mm512_setr_epi64(2, 3, 10, 11, 6, 7, 14, 15);
+  const __m512d t0 = _mm512_unpacklo_pd(p[0], p[1]);  // x0 x1 z0 z1 x4 x5 z4 z5
+  const __m512d t1 = _mm512_unpackhi_pd(p[0], p[1]);  // y0 y1 r0 r1 y4 y5 r4 r5
+  const __m512d t2 = _mm512_unpacklo_pd(p[2], p[3]);  // x2 x3 z2 z3 x6 x7 z6 z7
+  const __m512d t3 = _mm512_unpackhi_pd(p[2], p[3]);
+  x = _mm512_permutex2var_pd(t0, lo, t2), z = _mm512_permutex2var_pd(t0, hi, t2);
+  y = _mm512_permutex2var_pd(t1, lo, t3), r = _mm512_permutex2var_pd(t1, hi, t3);
+}
+// min_image: d > box/2 ? d - box : (d < -box/2 ? d + box : d).
+[[SEGSCALE_AVX512_TEST, gnu::always_inline]] inline __m512d wrap8(__m512d d, double box) {
+  const __m512d b = _mm512_set1_pd(box), h = _mm512_set1_pd(0.5 * box);
+  const __mmask8 up = _mm512_cmp_pd_mask(d, h, _CMP_GT_OQ);
+  const __mmask8 down = _mm512_cmp_pd_mask(d, _mm512_sub_pd(_mm512_setzero_pd(), h), _CMP_LT_OQ);
+  const __m512d w = _mm512_mask_sub_pd(d, up, d, b);
+  return _mm512_mask_add_pd(w, __mmask8(down & ~up), d, b);
+}
+// Entries v[k - 8 .. k - 1] in descending order (lane q: v[k - 1 - q]).
+[[SEGSCALE_AVX512_TEST, gnu::always_inline]] inline __m256i reversed8(const std::int32_t* v,
+                                                                      std::int32_t k) {
+  return _mm256_permutevar8x32_epi32(
+      _mm256_loadu_si256(reinterpret_cast<const __m256i*>(v + (k - 8))),
+      _mm256_setr_epi32(7, 6, 5, 4, 3, 2, 1, 0));
+}
+
+template <bool kTangential>
+[[SEGSCALE_AVX512_TEST, gnu::always_inline]] inline std::int32_t find_touching_8(
+    std::int32_t k0, std::int32_t k, const std::int32_t* __restrict owner,
+    const std::int32_t* __restrict partner, const double* __restrict xyzr, double L, double W,
+    double* __restrict hx, double* __restrict hy, double* __restrict hz,
+    std::uint8_t* __restrict touched, double* __restrict a, std::int32_t* __restrict idx,
+    std::size_t& n_io) {
+  using F = ContactBatch;
+  constexpr std::size_t S = F::kSize;
+  std::size_t n = n_io;
+  for (; k - 8 >= k0 && n + 8 <= S; k -= 8) {
+    __m512d xi, yi, zi, ri, xj, yj, zj, rj;
+    transpose8(xyzr, owner + (k - 1), xi, yi, zi, ri);
+    transpose8(xyzr, partner + (k - 1), xj, yj, zj, rj);
+    const __m512d dx = wrap8(_mm512_sub_pd(xi, xj), L), dy = wrap8(_mm512_sub_pd(yi, yj), W);
+    const __m512d dz = _mm512_sub_pd(zi, zj);
+    const __m512d rs = _mm512_add_pd(ri, rj);
+    const __m512d r2 = _mm512_add_pd(_mm512_add_pd(_mm512_mul_pd(dx, dx), _mm512_mul_pd(dy, dy)),
+                                     _mm512_mul_pd(dz, dz));
+    const __mmask8 m = _mm512_cmp_pd_mask(r2, _mm512_mul_pd(rs, rs), _CMP_LT_OQ);
+    if constexpr (kTangential) {
+      // As in find_touching_wide: the group's history lines for the batch's gather later.
+      __builtin_prefetch(hx + (k - 8)), __builtin_prefetch(hy + (k - 8));
+      __builtin_prefetch(hz + (k - 8));
+      std::uint64_t had;
+      __builtin_memcpy(&had, touched + (k - 8), sizeof had);
+      // Lane q's flag at byte q, then in memory order (entry k - 8 + b at byte b).
+      const std::uint64_t now = __builtin_bswap64(_pdep_u64(m, 0x0101010101010101ull));
+      if (__builtin_expect((had & ~now) != 0, 0)) clear_parted(8, had, now, k - 8, hx, hy, hz);
+      __builtin_memcpy(touched + (k - 8), &now, sizeof now);
+    }
+    const __m256i ev =
+        _mm256_sub_epi32(_mm256_set1_epi32(k - 1), _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7));
+    _mm256_storeu_si256(reinterpret_cast<__m256i*>(idx + n), _mm256_maskz_compress_epi32(m, ev));
+    _mm256_storeu_si256(reinterpret_cast<__m256i*>(idx + S + n),
+                        _mm256_maskz_compress_epi32(m, reversed8(owner, k)));
+    _mm256_storeu_si256(reinterpret_cast<__m256i*>(idx + 2 * S + n),
+                        _mm256_maskz_compress_epi32(m, reversed8(partner, k)));
+    _mm512_storeu_pd(a + F::kDx * S + n, _mm512_maskz_compress_pd(m, dx));
+    _mm512_storeu_pd(a + F::kDy * S + n, _mm512_maskz_compress_pd(m, dy));
+    _mm512_storeu_pd(a + F::kDz * S + n, _mm512_maskz_compress_pd(m, dz));
+    _mm512_storeu_pd(a + F::kR2 * S + n, _mm512_maskz_compress_pd(m, r2));
+    n += std::size_t(__builtin_popcount(unsigned(m)));
+  }
+  n_io = n;
+  return k;
+}
 #endif
 
-std::atomic<bool> wide_distance_test{true};  // set_wide_distance_test()
+// The widest distance test in use (set_distance_test_lanes): 8, 4 or 1 entries at a time.
+std::atomic<int> distance_test_lanes{8};
 
-// The four-wide test where the CPU has AVX2 (chosen once, at the first call), else one entry
-// at a time. Not under ThreadSanitizer (see SEGSCALE_SIMD_CLONES) nor on other compilers and
-// CPUs: the scalar loop there.
+// The eight-wide test where the CPU has AVX-512 (F, VL, DQ) and BMI2, the four-wide one where
+// it has AVX2, else one entry at a time (set_distance_test_lanes). Not under ThreadSanitizer (see
+// SEGSCALE_SIMD_CLONES) nor on other compilers and CPUs: the scalar loop there.
 #ifdef SEGSCALE_X86_MULTIVERSION
 template <bool kTangential>
 [[gnu::target("avx2")]] std::int32_t find_touching_avx2(
@@ -380,11 +485,27 @@ template <bool kTangential>
   return find_touching_in<kTangential>(k0, k, owner, partner, xyzr, L, W, hx, hy, hz, touched, a,
                                        idx, n);
 }
+template <bool kTangential>
+[[SEGSCALE_AVX512_TEST]] std::int32_t find_touching_avx512(
+    std::int32_t k0, std::int32_t k, const std::int32_t* owner, const std::int32_t* partner,
+    const double* xyzr, double L, double W, double* hx, double* hy, double* hz,
+    std::uint8_t* touched, double* a, std::int32_t* idx, std::size_t& n) {
+  k = find_touching_8<kTangential>(k0, k, owner, partner, xyzr, L, W, hx, hy, hz, touched, a, idx,
+                                   n);
+  k = find_touching_wide<kTangential>(k0, k, owner, partner, xyzr, L, W, hx, hy, hz, touched, a,
+                                      idx, n);
+  return find_touching_in<kTangential>(k0, k, owner, partner, xyzr, L, W, hx, hy, hz, touched, a,
+                                       idx, n);
+}
+bool has_avx512_test() {
+  return __builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512vl") &&
+         __builtin_cpu_supports("avx512dq") && __builtin_cpu_supports("bmi2");
+}
 template <bool kTangential, class... A>
 std::int32_t find_touching(A&&... args) {
-  static const bool avx2 = __builtin_cpu_supports("avx2");
-  if (avx2 && wide_distance_test.load(std::memory_order_relaxed))
-    return find_touching_avx2<kTangential>(std::forward<A>(args)...);
+  const int lanes = distance_test_lanes.load(std::memory_order_relaxed);
+  if (lanes == 8) return find_touching_avx512<kTangential>(std::forward<A>(args)...);
+  if (lanes == 4) return find_touching_avx2<kTangential>(std::forward<A>(args)...);
   return find_touching_in<kTangential>(std::forward<A>(args)...);
 }
 #else
@@ -538,13 +659,21 @@ SEGSCALE_SIMD_CLONES void body_forces_kick(
 
 }  // namespace
 
-bool set_wide_distance_test(bool on) {
-  wide_distance_test.store(on, std::memory_order_relaxed);
+int set_distance_test_lanes(int lanes) {
+  int used = 1;
 #ifdef SEGSCALE_X86_MULTIVERSION
-  return on && __builtin_cpu_supports("avx2");
-#else
-  return false;
+  if (lanes >= 8 && has_avx512_test())
+    used = 8;
+  else if (lanes >= 4 && __builtin_cpu_supports("avx2"))
+    used = 4;
 #endif
+  distance_test_lanes.store(used, std::memory_order_relaxed);
+  (void)lanes;
+  return used;
+}
+
+bool set_wide_distance_test(bool on) {
+  return set_distance_test_lanes(on ? 8 : 1) > 1;
 }
 
 void Particles::add(double px, double py, double pz, double r, double density, Role ro,

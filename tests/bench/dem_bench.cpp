@@ -7,7 +7,7 @@
 //
 //   dem_bench [--preset L2] [--scale paper] [--threads 1,2] [--steps 2000] [--warmup 1000]
 //             [--reference-dir DIR] [--tile NX,NY] [--skin M] [--substeps N|auto]
-//             [--prepared FILE] [--wide on|off] [--relax-s S] [--length-m M]
+//             [--prepared FILE] [--wide on|4|off] [--relax-s S] [--length-m M]
 // (--help prints that; a bad argument stops it with exit 2, naming the option.)
 // --tile replicates the prepared cell NX x NY times along the periodic x and y (a cell NX*NY
 // times the volume, prepared in the time of one): the cost-per-particle-step curve. The
@@ -22,8 +22,8 @@
 // Each run also reports the process's peak resident memory per particle, and a hash of the
 // final positions and velocities: an optimisation that claims to keep the arithmetic must
 // leave it unchanged for the same preset, steps and thread count.
-// --wide off runs the pair loop's distance test one entry at a time where the CPU could take
-// four (AVX2): the same bits, for timing one against the other.
+// --wide 4 runs the pair loop's distance test four entries at a time where the CPU could take
+// eight (AVX-512), --wide off one at a time: the same bits, for timing one against another.
 // --relax-s S (default 0.06 s, simulated) is why the timed steps see a sheared bed, not a gas:
 // a bed settled on the soft springs overlaps about 100 times deeper than on the paper's, and
 // on those it pops up at the first step; its contacts fall from about 2 a particle to 0.03 and
@@ -209,7 +209,7 @@ constexpr const char* kUsage =
     "usage: dem_bench [--preset L2] [--scale paper] [--threads 1,2] [--steps 2000] "
     "[--warmup 1000]\n"
     "                 [--reference-dir DIR] [--tile NX,NY] [--skin M] [--substeps N|auto]\n"
-    "                 [--prepared FILE] [--wide on|off] [--relax-s S] [--length-m M]\n";
+    "                 [--prepared FILE] [--wide on|4|off] [--relax-s S] [--length-m M]\n";
 
 }  // namespace
 
@@ -248,11 +248,11 @@ int main(int argc, char** argv) {
               << ": comma-separated thread counts, 1 to 256\n";
     return 2;
   }
-  if (wide != "on" && wide != "off") {
-    std::cerr << "dem_bench: --wide " << wide << ": on or off\n";
+  if (wide != "on" && wide != "off" && wide != "4") {
+    std::cerr << "dem_bench: --wide " << wide << ": on (the widest the CPU has), 4 or off\n";
     return 2;
   }
-  const bool four_wide = dem::set_wide_distance_test(wide == "on");
+  const int lanes = dem::set_distance_test_lanes(wide == "on" ? 8 : (wide == "4" ? 4 : 1));
   auto scene_r = dem_preset(preset, scale);
   if (!scene_r.is_ok()) {
     std::cerr << "dem_bench: " << scene_r.status().message() << "\n";
@@ -329,7 +329,8 @@ int main(int argc, char** argv) {
       "steps after %g s of relaxation; distance test %s\n",
       preset.c_str(), scale.c_str(), state.system.p.size(), resolved.dt_s,
       resolved.intruder == Intruder::kNone ? 1 : resolved.intruder_substeps, warmup, steps, relax_s,
-      four_wide ? "four entries at a time (AVX2)" : "one entry at a time");
+      lanes == 8 ? "eight entries at a time (AVX-512)"
+                 : (lanes == 4 ? "four entries at a time (AVX2)" : "one entry at a time"));
   const long rss_before_kib = peak_rss_kib();  // the preparation's cell and the libraries
   std::printf("%-8s %-12s %-16s %-10s %-19s %s\n", "threads", "wall_s", "particle_steps/s",
               "rebuilds", "simulated_s/wall_s", "state_hash");

@@ -333,26 +333,32 @@ TEST(Determinism, BigParticlesAnyThreadCountGivesTheBitsOfOne) {
 // the same operations on each entry, so they give the same bits, through contacts that form
 // and part (histories set and cleared) and the rebuilds between. On a CPU without AVX2 both
 // runs take the one-at-a-time path, and the test checks only that they agree with each other.
-TEST(Determinism, FourWideDistanceTestGivesTheBitsOfTheScalarOne) {
+// The eight- and four-wide distance tests (AVX-512, AVX2) against the scalar one, in a gas
+// that makes and breaks contacts (histories set and cleared) and rebuilds: the same bits, as
+// each lane does the scalar loop's arithmetic and the touching lanes keep its order. On a CPU
+// without them the widths asked for fall back to the widest there is, and the test compares
+// that against itself.
+TEST(Determinism, WideDistanceTestsGiveTheBitsOfTheScalarOne) {
   Particles p = gas(11, 400);
   std::mt19937_64 rng(12);
   std::uniform_real_distribution<double> u(-0.5, 0.5);
   for (int i = 0; i < 400; ++i) p.vx[i] = u(rng), p.vy[i] = u(rng);
-  auto run = [&](bool wide) {
-    const bool used = set_wide_distance_test(wide);
-    EXPECT_TRUE(!used || wide);
+  auto run = [&](int lanes) {
+    const int used = set_distance_test_lanes(lanes);
+    EXPECT_LE(used, lanes);
     System s(p, kGasBox, kGasBox, law(12, true, 0.5), 1e-7, 9.81, true);
     s.set_reorder(true);
     s.initialise();
     s.steps(3000);
-    set_wide_distance_test(true);
+    set_distance_test_lanes(8);
     EXPECT_GT(s.rebuilds(), 2);
     return std::array{s.particles().x, s.particles().z, s.particles().vx, s.particles().wy};
   };
-  const bool avx2 = set_wide_distance_test(true);
-  const auto wide = run(true), scalar = run(false);
-  EXPECT_EQ(wide, scalar) << (avx2 ? "four-wide against scalar" : "scalar against scalar");
-  EXPECT_NE(wide[1], p.z) << "nothing moved";
+  const int widest = set_distance_test_lanes(8);
+  const auto eight = run(8), four = run(4), scalar = run(1);
+  EXPECT_EQ(eight, scalar) << widest << " lanes against scalar";
+  EXPECT_EQ(four, scalar) << std::min(widest, 4) << " lanes against scalar";
+  EXPECT_NE(eight[1], p.z) << "nothing moved";
 }
 
 // restore() into a system that has moved on since the snapshot: what the step derives from the
