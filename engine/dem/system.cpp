@@ -468,7 +468,8 @@ template <bool kTangential>
 }
 #endif
 
-// The widest distance test in use (set_distance_test_lanes): 8, 4 or 1 entries at a time.
+// The widest distance test asked for (set_distance_test_lanes): 8, 4 or 1 entries at a time,
+// of which find_touching takes the widest the CPU has.
 std::atomic<int> distance_test_lanes{8};
 
 // The eight-wide test where the CPU has AVX-512 (F, VL, DQ) and BMI2, the four-wide one where
@@ -497,13 +498,20 @@ template <bool kTangential>
   return find_touching_in<kTangential>(k0, k, owner, partner, xyzr, L, W, hx, hy, hz, touched, a,
                                        idx, n);
 }
-bool has_avx512_test() {
-  return __builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512vl") &&
-         __builtin_cpu_supports("avx512dq") && __builtin_cpu_supports("bmi2");
+// The widest test the CPU runs, found at the first call (after the CPU's features are known:
+// not in a static initialiser, which may run before libgcc has read them).
+int widest_distance_test() {
+  static const int widest =
+      __builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512vl") &&
+              __builtin_cpu_supports("avx512dq") && __builtin_cpu_supports("bmi2")
+          ? 8
+          : (__builtin_cpu_supports("avx2") ? 4 : 1);
+  return widest;
 }
 template <bool kTangential, class... A>
 std::int32_t find_touching(A&&... args) {
-  const int lanes = distance_test_lanes.load(std::memory_order_relaxed);
+  const int lanes =
+      std::min(distance_test_lanes.load(std::memory_order_relaxed), widest_distance_test());
   if (lanes == 8) return find_touching_avx512<kTangential>(std::forward<A>(args)...);
   if (lanes == 4) return find_touching_avx2<kTangential>(std::forward<A>(args)...);
   return find_touching_in<kTangential>(std::forward<A>(args)...);
@@ -660,20 +668,13 @@ SEGSCALE_SIMD_CLONES void body_forces_kick(
 }  // namespace
 
 int set_distance_test_lanes(int lanes) {
-  int used = 1;
+  const int asked = lanes >= 8 ? 8 : (lanes >= 4 ? 4 : 1);
+  distance_test_lanes.store(asked, std::memory_order_relaxed);
 #ifdef SEGSCALE_X86_MULTIVERSION
-  if (lanes >= 8 && has_avx512_test())
-    used = 8;
-  else if (lanes >= 4 && __builtin_cpu_supports("avx2"))
-    used = 4;
+  return std::min(asked, widest_distance_test());
+#else
+  return 1;
 #endif
-  distance_test_lanes.store(used, std::memory_order_relaxed);
-  (void)lanes;
-  return used;
-}
-
-bool set_wide_distance_test(bool on) {
-  return set_distance_test_lanes(on ? 8 : 1) > 1;
 }
 
 void Particles::add(double px, double py, double pz, double r, double density, Role ro,

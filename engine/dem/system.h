@@ -115,9 +115,8 @@ struct PlaneForces {
 // How many list entries at a time the pair loop's distance test may take: 8 (AVX-512 CPUs,
 // the default), 4 (AVX2) or 1; it takes the most the CPU allows up to lanes, and returns
 // that. Every width gives the same bits: this is for the test that checks it, and for timing
-// one against another. Not during a step. set_wide_distance_test(on): the widest, or one.
+// one against another. Not during a step.
 int set_distance_test_lanes(int lanes);
-bool set_wide_distance_test(bool on);
 
 class System {
  public:
