@@ -23,7 +23,7 @@ packages=(
   build-essential cmake ninja-build pkg-config
   libeigen3-dev libhdf5-dev hdf5-tools libcpp-httplib-dev nlohmann-json3-dev libsqlite3-dev
   libgtest-dev libgmock-dev libcli11-dev libsundials-dev libssl-dev libbrotli-dev zlib1g-dev
-  gnuplot-nox curl
+  gnuplot-nox curl valgrind
 )
 if [ "${SEGSCALE_REFERENCE:-0}" = 1 ]; then
   packages+=(liggghts lammps python3-scipy wrk)

@@ -108,6 +108,20 @@ segscale_test(snapshot_file_test storage/snapshot_file_test.cpp segscale_storage
 segscale_test(result_h5_test api/json/result_h5_test.cpp segscale_api)
 
 # The daemon end to end over loopback (real process, kill -9 and restart included).
+# The engine picks its widest vector code when it runs (AVX-512, AVX2 or the baseline), so the
+# same binary must run on a CPU without AVX-512: the pair loop's tests under valgrind, whose
+# emulated CPU reports AVX2 but no AVX-512. A build that ran an AVX-512 instruction without
+# asking the CPU ends there with SIGILL (1ef50f5's did). Not in the sanitizer builds, which
+# valgrind cannot run.
+find_program(VALGRIND valgrind)
+if(VALGRIND AND NOT SEGSCALE_SANITIZE AND NOT SEGSCALE_TSAN)
+  add_test(NAME engine.runs_without_avx512
+           COMMAND ${VALGRIND} -q --error-exitcode=99 $<TARGET_FILE:system_test>
+                   --gtest_filter=PairLoop.BatchedForcesAreTheSumOfEveryPairAlone:Determinism.WideDistanceTestsGiveTheBitsOfTheScalarOne)
+  set_tests_properties(engine.runs_without_avx512 PROPERTIES LABELS unit TIMEOUT 300
+                       ENVIRONMENT OMP_WAIT_POLICY=PASSIVE)
+endif()
+
 add_test(NAME daemon.e2e COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/api/http/daemon_e2e.sh $<TARGET_FILE:segscale>)
 set_tests_properties(daemon.e2e PROPERTIES LABELS e2e TIMEOUT 900 ENVIRONMENT OMP_WAIT_POLICY=PASSIVE)
 
