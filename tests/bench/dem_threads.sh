@@ -13,7 +13,10 @@
 # every run ended with (one: no result depends on the thread count). Last, the ceiling the host
 # itself allows two threads on the same day (build/team_bench: jobs of pure arithmetic as long
 # as the two-thread step just measured, joined after every job as the step is, and unjoined),
-# and the share of the joined ceiling the DEM's two threads reached.
+# and the share of the joined ceiling the DEM's two threads reached, with how long a cache line
+# takes from one vCPU to the other that day (the host may place the two on one die, about 50
+# ns apart, or on two, about 180 ns: the two-thread ratio moved from 1.70x to 1.88x with it on
+# one AMD EPYC VM, README "Performance").
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 source tests/bench/bench_lib.sh
@@ -70,6 +73,8 @@ particles=$(sed -n 's/^# [^:]*: \([0-9]*\) particles.*/\1/p' "$work/t.txt" | hea
 # From the median row above: two threads against the faster core, and the two-thread rate.
 ratio=$(awk '{ print $8 }' "$work/median.txt")
 step_us=$(awk -v n="$particles" '{ printf "%.0f", 1e6 * n / $4 }' "$work/median.txt")
-"$team_bench" --jobs 1 --work-us "$step_us" --chunks 4000 --rounds 3 | sed -n '/^fixed jobs/,$p' | tee "$work/team.txt"
+# 100,000 empty jobs first: 500,000 hand-offs of one line for its latency (about a second).
+"$team_bench" --jobs 100000 --work-us "$step_us" --chunks 4000 --rounds 3 |
+  sed -n '/^cache line/p; /^fixed jobs/,$p' | tee "$work/team.txt"
 sed -n 's/^median: two threads joined after every job \([0-9.]*\)x.*/\1/p' "$work/team.txt" |
   awk -v r="$ratio" '{ printf "# two threads reached %.3f of the host'"'"'s joined ceiling (%.3fx / %.3fx)\n", r / $1, r, $1 }'
