@@ -107,7 +107,6 @@ segscale_test(h5_document_test storage/h5_document_test.cpp segscale_storage)
 segscale_test(snapshot_file_test storage/snapshot_file_test.cpp segscale_storage)
 segscale_test(result_h5_test api/json/result_h5_test.cpp segscale_api)
 
-# The daemon end to end over loopback (real process, kill -9 and restart included).
 # The engine picks its widest vector code when it runs (AVX-512, AVX2 or the baseline), so the
 # same binary must run on a CPU without AVX-512: the pair loop's tests under valgrind, whose
 # emulated CPU reports AVX2 but no AVX-512. A build that ran an AVX-512 instruction without
@@ -122,6 +121,7 @@ if(VALGRIND AND NOT SEGSCALE_SANITIZE AND NOT SEGSCALE_TSAN)
                        ENVIRONMENT OMP_WAIT_POLICY=PASSIVE)
 endif()
 
+# The daemon end to end over loopback (real process, kill -9 and restart included).
 add_test(NAME daemon.e2e COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/api/http/daemon_e2e.sh $<TARGET_FILE:segscale>)
 set_tests_properties(daemon.e2e PROPERTIES LABELS e2e TIMEOUT 900 ENVIRONMENT OMP_WAIT_POLICY=PASSIVE)
 

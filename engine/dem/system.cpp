@@ -221,9 +221,10 @@ alignas(64) constexpr LanePack kLanePack = make_lane_pack();
 // separated pair's tangential history is zeroed. Returns the entry it stopped before (k0 when
 // it finished).
 // Each particle's x, y, z and radius come from one line of the packed copy
-// (System::pack_positions). With AVX2, find_touching_wide takes the entries four at a time
-// first; its arithmetic is this loop's, operation for operation (min_image by the same
-// comparisons and one subtraction or addition), so the same bits either way. About one entry
+// (System::pack_positions). With AVX-512, find_touching_8 takes the entries eight at a time
+// first, then, with AVX2, find_touching_wide four at a time; their arithmetic is this loop's,
+// operation for operation (min_image by the same comparisons and one subtraction or addition),
+// so the same bits any way. About one entry
 // in four touches in a dense sheared cell: the touching lanes of a group are packed into the
 // batch together, with no branch per lane.
 template <bool kTangential>
@@ -254,7 +255,7 @@ template <bool kTangential>
     a[F::kR2 * S + n] = r2;
     ++n;
   };
-  // One at a time: every entry (without AVX2), or those find_touching_wide left: the first
+  // One at a time: every entry (without AVX2), or those the wide tests left: the first
   // ones and those while the batch has room for fewer than four.
   for (; k > k0 && n < S; --k) {
     const std::int32_t e = k - 1;

@@ -329,10 +329,6 @@ TEST(Determinism, BigParticlesAnyThreadCountGivesTheBitsOfOne) {
   EXPECT_EQ(one, gas_heights(p, 3));
 }
 
-// The pair loop's distance test four entries at a time (AVX2) and one at a time (any CPU) do
-// the same operations on each entry, so they give the same bits, through contacts that form
-// and part (histories set and cleared) and the rebuilds between. On a CPU without AVX2 both
-// runs take the one-at-a-time path, and the test checks only that they agree with each other.
 // The eight- and four-wide distance tests (AVX-512, AVX2) against the scalar one, in a gas
 // that makes and breaks contacts (histories set and cleared) and rebuilds: the same bits, as
 // each lane does the scalar loop's arithmetic and the touching lanes keep its order. On a CPU
