@@ -254,6 +254,17 @@ class System {
     m[0] = p.vx[i], m[1] = p.vy[i], m[2] = p.vz[i], m[3] = p.wx[i], m[4] = p.wy[i];
     m[5] = p.wz[i], m[6] = p.radius[i], m[7] = p.inv_mass[i];
   }
+  // The drift's motion records, read by another range's pair loop in the next job: written
+  // past this core's caches (non-temporal stores, a whole line each), where a plain store
+  // had to take each line back from the reading core first (two dies apart on some hosts):
+  // two threads 1.018x (paper L2, 10 paired rounds, 7 won, AMD EPYC VM with its vCPUs 185 to
+  // 206 ns apart; 1.010x, 6 won of 6, in another 6), the same bits. end_streams() orders them
+  // before whatever the thread writes next (the job's end, which publishes them).
+  // Not the packed positions of the same particles (xyzr_): its own pair loop reads those.
+  // Taking their lines for writing early (prefetchw at the job's start) instead: 0.989x
+  // (8 rounds, 1 won).
+  void stream_motion(std::size_t i, int buf);
+  void end_streams();
   // Particles [b, e) into copy buf, every motion record on more than one thread: for a full
   // repack (pack_positions) and single particles moved outside the drift (the lid's, the
   // sub-stepped ones). The drift packs its blocks itself, records only for export_idx_.

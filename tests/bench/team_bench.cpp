@@ -241,7 +241,9 @@ int main(int argc, char** argv) {
   std::printf("omp parallel: not built (no OpenMP)\n");
 #endif
   if (std::thread::hardware_concurrency() >= 2) {
-    const double ns = handoff_ns(0, 1, jobs * 5L);
+    // At least 100,000 round trips (a few tens of ms), whatever --jobs: with --jobs 1 the
+    // figure came from 5, whose start-up dominated it.
+    const double ns = handoff_ns(0, 1, std::max(jobs * 5L, 100000L));
     if (ns > 0)
       std::printf("cache line CPU 0 -> CPU 1:   %.0f ns per hand-off (one way)\n", ns);
     else
