@@ -257,11 +257,11 @@ class System {
   // The drift's motion records, read by another range's pair loop in the next job: written
   // past this core's caches (non-temporal stores, a whole line each), where a plain store
   // had to take each line back from the reading core first (two dies apart on some hosts):
-  // two threads 1.018x (paper L2, 10 paired rounds, 7 won, AMD EPYC VM with its vCPUs 185 to
-  // 206 ns apart; 1.010x, 6 won of 6, in another 6), the same bits; with the vCPUs 57 ns
-  // apart (sharing a cache, which the streamed lines now bypass) 0.992x (16 rounds, 5 won),
-  // kept for the far placement, where two threads fall short of 1.8x. end_streams() orders them
-  // before whatever the thread writes next (the job's end, which publishes them).
+  // two threads 1.018x, 1.010x, 1.009x and 1.008x (paper L2, 36 paired rounds in four runs, 29
+  // won; AMD EPYC VM with its vCPUs 164 to 206 ns apart), the same bits; with the vCPUs 57 ns
+  // apart (sharing a cache, which the streamed lines now bypass) 0.992x (16 rounds, 5 won).
+  // Kept for the far placement, where two threads fall short of 1.8x. end_streams() orders
+  // them before whatever the thread writes next (the job's end, which publishes them).
   // Not the packed positions of the same particles (xyzr_): its own pair loop reads those.
   // Taking their lines for writing early (prefetchw at the job's start) instead: 0.989x
   // (8 rounds, 1 won).
