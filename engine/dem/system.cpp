@@ -1779,7 +1779,7 @@ void System::drift_range(int t, std::size_t b, std::size_t e, int buf, B&& befor
     if (packed_) {  // while the block is in L1
       for (std::size_t i = c; i < ce; ++i) pack_xyzr(i, buf);
       for (; xi < exp.size() && std::size_t(exp[xi]) < ce; ++xi)
-        stream_motion(std::size_t(exp[xi]), buf);
+        pack_motion(std::size_t(exp[xi]), buf);
     }
     std::array<double, kBlock> ux, d2;
     displacements(ce - c, L, W, &p.x[c], &p.y[c], &p.z[c], &st_.ref_x[c], &st_.ref_y[c],
@@ -1809,16 +1809,17 @@ void System::drift_range(int t, std::size_t b, std::size_t e, int buf, B&& befor
   if (xi > 0) end_streams();
 }
 
-void System::stream_motion(std::size_t i, int buf) {
-#if defined(__x86_64__) && defined(__GNUC__) && !defined(__SANITIZE_THREAD__)
+void System::pack_motion(std::size_t i, int buf) {
   const auto& p = st_.p;
-  double* m = motion_[buf] + 8 * i;                // a line of its own (pack_positions)
+  double* m = motion_[buf] + 8 * i;  // a line of its own (pack_positions)
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__SANITIZE_THREAD__)
   _mm_stream_pd(m, _mm_set_pd(p.vy[i], p.vx[i]));  // (high lane, low lane)
   _mm_stream_pd(m + 2, _mm_set_pd(p.wx[i], p.vz[i]));
   _mm_stream_pd(m + 4, _mm_set_pd(p.wz[i], p.wy[i]));
   _mm_stream_pd(m + 6, _mm_set_pd(p.inv_mass[i], p.radius[i]));
 #else
-  pack_motion(i, buf);
+  m[0] = p.vx[i], m[1] = p.vy[i], m[2] = p.vz[i], m[3] = p.wx[i], m[4] = p.wy[i];
+  m[5] = p.wz[i], m[6] = p.radius[i], m[7] = p.inv_mass[i];
 #endif
 }
 
@@ -1850,7 +1851,7 @@ void System::drift_lid(int t) {
       if (packed_) {
         pack_xyzr(i, cur_);
         while (xi < exp.size() && exp[xi] < k) ++xi;
-        if (xi < exp.size() && exp[xi] == k) stream_motion(i, cur_);
+        if (xi < exp.size() && exp[xi] == k) pack_motion(i, cur_);
       }
     }
     if (partners && fast_slot_[i] < 0)

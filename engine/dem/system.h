@@ -248,24 +248,18 @@ class System {
     double* q = xyzr_[buf] + 4 * i;
     q[0] = p.x[i], q[1] = p.y[i], q[2] = p.z[i], q[3] = p.radius[i];
   }
-  void pack_motion(std::size_t i, int buf) {
-    const auto& p = st_.p;
-    double* m = motion_[buf] + 8 * i;
-    m[0] = p.vx[i], m[1] = p.vy[i], m[2] = p.vz[i], m[3] = p.wx[i], m[4] = p.wy[i];
-    m[5] = p.wz[i], m[6] = p.radius[i], m[7] = p.inv_mass[i];
-  }
-  // The drift's motion records, read by another range's pair loop in the next job: written
-  // past this core's caches (non-temporal stores, a whole line each), where a plain store
-  // had to take each line back from the reading core first (two dies apart on some hosts):
-  // two threads 1.018x, 1.010x, 1.009x and 1.008x (paper L2, 36 paired rounds in four runs, 29
-  // won; AMD EPYC VM with its vCPUs 164 to 206 ns apart), the same bits; with the vCPUs 57 ns
-  // apart (sharing a cache, which the streamed lines now bypass) 0.992x (16 rounds, 5 won).
-  // Kept for the far placement, where two threads fall short of 1.8x. end_streams() orders
-  // them before whatever the thread writes next (the job's end, which publishes them).
-  // Not the packed positions of the same particles (xyzr_): its own pair loop reads those.
-  // Taking their lines for writing early (prefetchw at the job's start) instead: 0.989x
-  // (8 rounds, 1 won).
-  void stream_motion(std::size_t i, int buf);
+  // A motion record, read by another range's pair loop in the next job (its owner never reads
+  // it): written past this core's caches (non-temporal stores, a whole line each), where a plain
+  // store had to take each line back from the reading core first (two dies apart on some
+  // hosts): two threads 1.018x, 1.010x, 1.009x and 1.008x (paper L2, 36 paired rounds in four
+  // runs, 29 won; AMD EPYC VM with its vCPUs 164 to 206 ns apart), the same bits; with the
+  // vCPUs 57 ns apart (sharing a cache, which the streamed lines now bypass) 0.992x (16 rounds,
+  // 5 won). Kept for the far placement, where two threads fall short of 1.8x. end_streams()
+  // orders them before whatever the thread writes next (the job's end, or the next job's
+  // start, which publishes them). Not the packed positions (xyzr_): the owner's own pair loop
+  // reads those. Taking their lines for writing early (prefetchw at the job's start) instead:
+  // 0.989x (8 rounds, 1 won).
+  void pack_motion(std::size_t i, int buf);
   void end_streams();
   // Particles [b, e) into copy buf, every motion record on more than one thread: for a full
   // repack (pack_positions) and single particles moved outside the drift (the lid's, the
@@ -274,6 +268,7 @@ class System {
     for (std::size_t i = b; i < e; ++i) pack_xyzr(i, buf);
     if (threads_ > 1) {
       for (std::size_t i = b; i < e; ++i) pack_motion(i, buf);
+      end_streams();
     }
   }
   void pack(std::size_t i) { pack(i, i + 1, cur_); }
