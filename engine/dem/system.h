@@ -256,9 +256,10 @@ class System {
   // vCPUs 57 ns apart (sharing a cache, which the streamed lines now bypass) 0.992x (16 rounds,
   // 5 won). Kept for the far placement, where two threads fall short of 1.8x. end_streams()
   // orders them before whatever the thread writes next (the job's end, or the next job's
-  // start, which publishes them). Not the packed positions (xyzr_): the owner's own pair loop
-  // reads those. Taking their lines for writing early (prefetchw at the job's start) instead:
-  // 0.989x (8 rounds, 1 won).
+  // start, which publishes them). The exported rows of the packed positions (xyzr_, which the
+  // owner's own pair loop reads too) streamed as well, and prefetched back at the owner's next
+  // job: 1.008x (10 rounds, 6 won), not kept; their lines taken for writing early instead
+  // (prefetchw at the job's start): 0.989x (8 rounds, 1 won).
   void pack_motion(std::size_t i, int buf);
   void end_streams();
   // Particles [b, e) into copy buf, every motion record on more than one thread: for a full
