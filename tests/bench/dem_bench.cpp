@@ -316,14 +316,15 @@ int main(int argc, char** argv) {
     }
   }
   // The skin the production scene would use (ShearCell's rule), not the soft preparation's.
-  const double skin = dem::shear_cell_skin_m(dem::ShearCell(scene, 1).scene());
+  // with_resolved_dt is the scene a ShearCell resolves (dt, sub-steps), without building one.
+  const double skin = dem::shear_cell_skin_m(with_resolved_dt(scene));
   state.system.skin_m = skin_override > 0 ? skin_override : skin;
   if (tile_x > 1 || tile_y > 1) {
     state = tile(state, scene.length_m, scene.width_m, tile_x, tile_y);
     scene.length_m *= tile_x, scene.width_m *= tile_y;
   }
 
-  const DemScene resolved = dem::ShearCell(scene, 1).scene();
+  const DemScene resolved = with_resolved_dt(scene);
   std::printf(
       "# %s/%s: %zu particles, dt = %.3g s, intruder sub-steps %d, %lld warm-up + %lld timed "
       "steps after %g s of relaxation; distance test %s\n",
