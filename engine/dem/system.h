@@ -241,7 +241,10 @@ class System {
   // compute_forces). Two copies of each on more than one thread (cur_ the current one), none
   // of motion_ on one. pack_positions() fills the current copies and sets packed_; pack(i, buf)
   // keeps particle i current once moved, and the drift writes a motion record only where
-  // another range reads it (export_idx_).
+  // another range reads it (export_idx_). One copy of xyzr_ on two threads, the exports' rows
+  // kept in slots of their own and copied in at each force job's start, ran 0.994x (paper L2,
+  // vCPUs on two dies, the same bits): the second copy costs nothing measurable (a racy single
+  // copy's 1.03x came from the race's 9 to 11 % fewer contacts; README "Performance").
   void pack_positions();
   void pack_xyzr(std::size_t i, int buf) {
     const auto& p = st_.p;
