@@ -517,6 +517,7 @@ std::int32_t find_touching(A&&... args) {
   if (lanes == 4) return find_touching_avx2<kTangential>(std::forward<A>(args)...);
   return find_touching_in<kTangential>(std::forward<A>(args)...);
 }
+
 #else
 template <bool kTangential, class... A>
 std::int32_t find_touching(A&&... args) {
@@ -571,6 +572,66 @@ inline int scan_run(std::int32_t k0, std::int32_t k1, const SearchSelf& self, do
   m_io = m;
   return touching;
 }
+
+#ifdef SEGSCALE_X86_MULTIVERSION
+// The neighbour search's candidate runs eight at a time (scan_run below, on AVX-512 CPUs and
+// with the eight-wide distance test asked for): eight consecutive candidates' x, y, z and r by
+// masked loads (a run is consecutive particles), their flags widened from eight bytes, and
+// the listed ones' indices packed to the front by one compress, in the scalar loop's order;
+// each lane does test_candidate's operations (min_image by the same comparisons, no fused
+// multiply-add), so the list is the same, bit for bit. out must have room for eight entries
+// past the run's last (the caller's resize), and flags for eight bytes past the last particle
+// (search_flags_ is padded). The search took 34 % less time a rebuild (TSC timers, quick L2,
+// one thread: 1.46 to 0.97 million cycles; 47 candidates in 5 runs a particle): the quick
+// L2 cell, which rebuilds every 21 steps, 1.068x on one thread and on two (10 paired rounds
+// each, all won), the paper L2 cell (every 140) 1.006x and 1.000x.
+// Takes a particle's runs [lo[q], hi[q]) together, in order: one call a particle, not one a run
+// (the function cannot be inlined into the search, which is not built for AVX-512).
+template <bool kCount>
+[[SEGSCALE_AVX512_TEST]] int scan_runs_8(const std::int32_t* lo, const std::int32_t* hi, int nr,
+                                         const SearchSelf& self, double skin, double L, double W,
+                                         const double* __restrict x, const double* __restrict y,
+                                         const double* __restrict z, const double* __restrict r,
+                                         const std::uint8_t* __restrict flags,
+                                         std::int32_t* __restrict out, std::size_t& m_io) {
+  std::size_t m = m_io;
+  int touching = 0;
+  const __m512d sx = _mm512_set1_pd(self.x), sy = _mm512_set1_pd(self.y);
+  const __m512d sz = _mm512_set1_pd(self.z), sr = _mm512_set1_pd(self.r);
+  const __m512d sk = _mm512_set1_pd(skin);
+  // A candidate is listed only if it is ordinary (flags & 3 == 0) and not a second wall.
+  const __m512i bad = _mm512_set1_epi64(3 | self.wall);
+  const __m256i iota = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
+  for (int q = 0; q < nr; ++q) {
+    const std::int32_t k1 = hi[q];
+    for (std::int32_t k = lo[q]; k < k1; k += 8) {
+      const int left = k1 - k;
+      const __mmask8 in = left >= 8 ? __mmask8(0xff) : __mmask8((1u << left) - 1);
+      const __m512d xj = _mm512_maskz_loadu_pd(in, x + k), yj = _mm512_maskz_loadu_pd(in, y + k);
+      const __m512d zj = _mm512_maskz_loadu_pd(in, z + k), rj = _mm512_maskz_loadu_pd(in, r + k);
+      const __m512d dx = wrap8(_mm512_sub_pd(sx, xj), L), dy = wrap8(_mm512_sub_pd(sy, yj), W);
+      const __m512d dz = _mm512_sub_pd(sz, zj);
+      const __m512d rs = _mm512_add_pd(sr, rj), cut = _mm512_add_pd(rs, sk);
+      const __m512d d2 = _mm512_add_pd(_mm512_add_pd(_mm512_mul_pd(dx, dx), _mm512_mul_pd(dy, dy)),
+                                       _mm512_mul_pd(dz, dz));
+      const __m512i f =
+          _mm512_cvtepu8_epi64(_mm_loadl_epi64(reinterpret_cast<const __m128i*>(flags + k)));
+      const __mmask8 ok = __mmask8(in & _mm512_testn_epi64_mask(f, bad) &
+                                   _mm512_cmp_pd_mask(d2, _mm512_mul_pd(cut, cut), _CMP_LT_OQ));
+      const __m256i idx = _mm256_add_epi32(_mm256_set1_epi32(k), iota);
+      _mm256_storeu_si256(reinterpret_cast<__m256i*>(out + m),
+                          _mm256_maskz_compress_epi32(ok, idx));
+      m += std::size_t(__builtin_popcount(unsigned(ok)));
+      if constexpr (kCount) {
+        touching += __builtin_popcount(
+            unsigned(ok & _mm512_cmp_pd_mask(d2, _mm512_mul_pd(rs, rs), _CMP_LT_OQ)));
+      }
+    }
+  }
+  m_io = m;
+  return touching;
+}
+#endif
 
 // The opening half kick and the drift of particles [0, n) (the arrays start at the first):
 // v += h f / m, w += h T / I, x += dt v where free (System::free_) is 1; the others (walls, a
@@ -1249,7 +1310,7 @@ void System::rebuild() {
   // Read once per candidate in the search, so kept as one byte per particle: the rank in the
   // low bits, and a wall flag (pairs of two wall particles are never listed).
   constexpr std::uint8_t kWallBit = 4;
-  search_flags_.resize(n);
+  search_flags_.assign(n + 8, 0);  // padded for scan_run_8's eight-byte loads
   st_.ref_x.resize(n), st_.ref_y.resize(n), st_.ref_z.resize(n);
   run_equal_parts(n, kWorkParts, [&](int, std::size_t b, std::size_t e) {
     for (std::size_t i = b; i < e; ++i) {
@@ -1313,6 +1374,11 @@ void System::rebuild() {
   // loop's 45 instructions a candidate, two threads' search 9 % slower than one thread's.
   const bool from_history = hist && !old.start.empty() && old.hx.size() == old.partner.size();
   const bool count = threads_ > 1 && !from_history;
+#ifdef SEGSCALE_X86_MULTIVERSION
+  // Eight candidates at a time where the distance test runs eight entries at a time.
+  const bool wide_scan =
+      std::min(distance_test_lanes.load(std::memory_order_relaxed), widest_distance_test()) == 8;
+#endif
   std::vector<int> ox1, oy1;
   axis_offsets(1, nx, ox1), axis_offsets(1, ny, oy1);
   // Each thread lists the partners of its own range of i; the ranges are then concatenated in
@@ -1356,17 +1422,37 @@ void System::rebuild() {
       // its own layer unless that row wraps around: those rows are not visited at all.
       const bool half = by_cell && !big;
       const SearchSelf own{p.x[i], p.y[i], p.z[i], p.radius[i], std::uint8_t(flags[i] & kWallBit)};
-      auto scan_cells = [&](std::int32_t k0, std::int32_t k1) {
-        if (count)
-          return scan_run<true>(k0, k1, own, skin, length_m_, width_m_, p.x.data(), p.y.data(),
-                                p.z.data(), p.radius.data(), flags, out.data(), m);
-        return scan_run<false>(k0, k1, own, skin, length_m_, width_m_, p.x.data(), p.y.data(),
-                               p.z.data(), p.radius.data(), flags, out.data(), m);
+      // Candidate runs [lo[q], hi[q]), q < nr, in order.
+      auto scan_runs = [&](const std::int32_t* lo, const std::int32_t* hi, int nr) {
+#ifdef SEGSCALE_X86_MULTIVERSION
+        if (wide_scan) {
+          if (count)
+            return scan_runs_8<true>(lo, hi, nr, own, skin, length_m_, width_m_, p.x.data(),
+                                     p.y.data(), p.z.data(), p.radius.data(), flags, out.data(), m);
+          return scan_runs_8<false>(lo, hi, nr, own, skin, length_m_, width_m_, p.x.data(),
+                                    p.y.data(), p.z.data(), p.radius.data(), flags, out.data(), m);
+        }
+#endif
+        int touched = 0;
+        for (int q = 0; q < nr; ++q) {
+          touched +=
+              count
+                  ? scan_run<true>(lo[q], hi[q], own, skin, length_m_, width_m_, p.x.data(),
+                                   p.y.data(), p.z.data(), p.radius.data(), flags, out.data(), m)
+                  : scan_run<false>(lo[q], hi[q], own, skin, length_m_, width_m_, p.x.data(),
+                                    p.y.data(), p.z.data(), p.radius.data(), flags, out.data(), m);
+        }
+        return touched;
       };
+      auto scan_cells = [&](std::int32_t k0, std::int32_t k1) { return scan_runs(&k0, &k1, 1); };
+      // An ordinary particle's runs of the reordered rows, gathered and then scanned in one
+      // call (scan_runs), in the order the rows give them: at most 2 x 3 rows of two runs.
+      std::array<std::int32_t, 16> run_lo, run_hi;
+      int nruns = 0;
       // Room for every candidate of the reordered rows at once (at most 2 x 3 rows of 3
       // cells), instead of a check before each run.
-      if (half && out.size() < m + 18 * std::size_t(most))
-        out.resize(2 * (m + 18 * std::size_t(most)));
+      if (half && out.size() < m + 18 * std::size_t(most) + 8)
+        out.resize(2 * (m + 18 * std::size_t(most) + 8));
       for (int dz = half ? 0 : -rz; dz <= rz; ++dz) {
         const int z = cz + dz;
         if (z < 0 || z >= nz) continue;
@@ -1388,7 +1474,10 @@ void System::rebuild() {
             const std::size_t row = (std::size_t(z) * ny + y) * nx;
             std::int32_t k0 = 0, k1 = 0;  // the run being gathered (none while k0 == k1)
             auto scan = [&] {             // out has room: see its resize before the layers' loop
-              touching += scan_cells(k0, k1);
+              if (k0 == k1) return;
+              if (nruns == int(run_lo.size()))
+                touching += scan_runs(run_lo.data(), run_hi.data(), nruns), nruns = 0;
+              run_lo[std::size_t(nruns)] = k0, run_hi[std::size_t(nruns)] = k1, ++nruns;
             };
             for (int oxv : ox) {
               const std::size_t c = row + std::size_t(wrap_cell(cx + oxv, nx));
@@ -1411,7 +1500,8 @@ void System::rebuild() {
             if (prune && g2yz + gx[oxv + 1] * gx[oxv + 1] > reach2) continue;
             auto k0 = cell_start[c];
             const auto k1 = cell_start[c + 1];
-            if (out.size() < m + std::size_t(k1 - k0)) out.resize(2 * (m + std::size_t(k1 - k0)));
+            if (out.size() < m + std::size_t(k1 - k0) + 8)
+              out.resize(2 * (m + std::size_t(k1 - k0) + 8));
             if (by_cell && !big) {
               // Reordered (cell_items is the identity): only the particles after i in its own
               // cell, and every particle of a higher-numbered cell, have higher indices.
@@ -1434,6 +1524,7 @@ void System::rebuild() {
           }
         }
       }
+      touching += scan_runs(run_lo.data(), run_hi.data(), nruns);  // the gathered runs
       work[i + 1] = kWorkParticle + double(m - std::size_t(nl.start[i])) +
                     (kWorkContact - kWorkEntry) * touching;
     }

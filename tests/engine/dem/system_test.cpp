@@ -531,6 +531,8 @@ TEST(Determinism, StepsInOneCallAreThoseOfOneCallEach) {
 // and no other. Grains of 1.2 and 1.5 mm with a 4 mm sphere and a layer of wall particles, in a
 // box of 6 x 5 cells, reordered by cell and not; this is what the search's shortcuts (the half
 // stencil, its own cell started after i, cells beyond the reach skipped) must never change.
+// Reordered, the search takes its candidates eight at a time on AVX-512 CPUs: the list it
+// gives is also compared, entry for entry, with the one-at-a-time scan's.
 TEST(NeighborSearch, ListsEveryPairWithinTheCutOffOnce) {
   std::mt19937_64 rng(5);
   std::uniform_real_distribution<double> u(0, 1);
@@ -572,6 +574,16 @@ TEST(NeighborSearch, ListsEveryPairWithinTheCutOffOnce) {
       }
     }
     EXPECT_GT(within, 2000);
+    if (reorder) {
+      const int widest = set_distance_test_lanes(1);
+      System one(p, L, W, law(12, true, 0.5), 1e-7, 0, false);
+      one.set_reorder(true);
+      one.set_skin(3e-4);
+      one.initialise();
+      set_distance_test_lanes(8);
+      EXPECT_EQ(one.neighbors().start, nl.start) << widest << " lanes against one";
+      EXPECT_EQ(one.neighbors().partner, nl.partner) << widest << " lanes against one";
+    }
   }
 }
 
