@@ -169,10 +169,15 @@ Particles ShearCell::build_particles(const DemScene& s, std::mt19937_64& rng, do
 // 8 to 27 % on two, paper L2, 3 paired runs (tests/bench/dem_bench --skin). As the pair loop
 // got faster still, the rebuilds' share grew: three eighths (0.45 mm there) ran 4.5 % faster
 // than a fifth on one thread (10 of 10 paired rounds) and 6.6 % on two (9 of 10); 0.35 and 0.4
-// of a diameter within 2 % of it, slower in most rounds.
+// of a diameter within 2 % of it, slower in most rounds. The upper bound, which the quick
+// scale's dt reaches, was half a diameter until the search got faster (eight candidates at a
+// time): 0.6 of one then ran 1.041x on one thread (8 of 8 paired rounds) and 1.024x on two (6
+// of 8), quick L2; quick M2 1.047x and quick S1 1.02x (2 runs each, one thread), a 0.7 and 0.8
+// mm skin in quick L2 1 % and 2 to 3 % slower. A longer skin only lists more pairs: the rebuild
+// test keeps every list complete whatever its length.
 double shear_cell_skin_m(const DemScene& resolved) {
   const double d_min = resolved.smallest_diameter_m();
-  return std::clamp(40 * resolved.u0_mps * resolved.dt_s, 0.375 * d_min, 0.5 * d_min);
+  return std::clamp(40 * resolved.u0_mps * resolved.dt_s, 0.375 * d_min, 0.6 * d_min);
 }
 
 ShearCell::ShearCell(const DemScene& scene, int threads)
