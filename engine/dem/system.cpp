@@ -517,7 +517,6 @@ std::int32_t find_touching(A&&... args) {
   if (lanes == 4) return find_touching_avx2<kTangential>(std::forward<A>(args)...);
   return find_touching_in<kTangential>(std::forward<A>(args)...);
 }
-
 #else
 template <bool kTangential, class... A>
 std::int32_t find_touching(A&&... args) {
@@ -574,7 +573,7 @@ inline int scan_run(std::int32_t k0, std::int32_t k1, const SearchSelf& self, do
 }
 
 #ifdef SEGSCALE_X86_MULTIVERSION
-// The neighbour search's candidate runs eight at a time (scan_run below, on AVX-512 CPUs and
+// The neighbour search's candidate runs eight at a time (scan_run's test, on AVX-512 CPUs and
 // with the eight-wide distance test asked for): eight consecutive candidates' x, y, z and r by
 // masked loads (a run is consecutive particles), their flags widened from eight bytes, and
 // the listed ones' indices packed to the front by one compress, in the scalar loop's order;
@@ -1310,7 +1309,7 @@ void System::rebuild() {
   // Read once per candidate in the search, so kept as one byte per particle: the rank in the
   // low bits, and a wall flag (pairs of two wall particles are never listed).
   constexpr std::uint8_t kWallBit = 4;
-  search_flags_.assign(n + 8, 0);  // padded for scan_run_8's eight-byte loads
+  search_flags_.assign(n + 8, 0);  // padded for scan_runs_8's eight-byte loads
   st_.ref_x.resize(n), st_.ref_y.resize(n), st_.ref_z.resize(n);
   run_equal_parts(n, kWorkParts, [&](int, std::size_t b, std::size_t e) {
     for (std::size_t i = b; i < e; ++i) {
@@ -1447,6 +1446,7 @@ void System::rebuild() {
       auto scan_cells = [&](std::int32_t k0, std::int32_t k1) { return scan_runs(&k0, &k1, 1); };
       // An ordinary particle's runs of the reordered rows, gathered and then scanned in one
       // call (scan_runs), in the order the rows give them: at most 2 x 3 rows of two runs.
+      // Every row of a particle takes the same path below, so no other entry comes between.
       std::array<std::int32_t, 16> run_lo, run_hi;
       int nruns = 0;
       // Room for every candidate of the reordered rows at once (at most 2 x 3 rows of 3
