@@ -3,7 +3,7 @@
 # thread: the paper L2 physics (springs, dt) in a cell the quick scale's 12 mm long, the paper's
 # L2 cell, and the paper's cell tiled 2, 4 and 8 times along the periodic axes; the quick L2
 # cell (other physics: springs 100 times softer and dt 11 times longer, so more contacts a
-# particle and a rebuild every ~20 steps, each printed); then L1 against L5 (one 6 mm intruder)
+# particle and a rebuild every ~25 steps, each printed); then L1 against L5 (one 6 mm intruder)
 # on the paper's cell. Each line also gives the contacts a particle at the timed steps' start,
 # the timed steps per neighbour-list rebuild, and the peak resident memory per particle.
 # REFERENCE=1 also times LIGGGHTS and LAMMPS (one core each) on each cell's state after the
