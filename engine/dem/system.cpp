@@ -738,6 +738,24 @@ int set_distance_test_lanes(int lanes) {
 #endif
 }
 
+// A max of doubles GCC does not vectorise; a max of their bit patterns as integers it does, and
+// for values >= 0 those are in the same order. A NaN counts as 0, as std::max(m, NaN) kept m
+// in the loop over particles this replaced: sub-stepped S1, one thread 1.061x (8 paired
+// rounds, 8 won), two 1.045x (6, 5 won), the same bits.
+SEGSCALE_SIMD_CLONES double speed2_max(std::size_t n, const double* __restrict vx,
+                                       const double* __restrict vy, const double* __restrict vz,
+                                       const std::int32_t* __restrict fslot,
+                                       const std::int32_t* __restrict layer, std::int32_t lid_layer,
+                                       double m) {
+  std::int64_t best = std::bit_cast<std::int64_t>(m);
+  for (std::size_t i = 0; i < n; ++i) {
+    const double v2 = vx[i] * vx[i] + vy[i] * vy[i] + vz[i] * vz[i];
+    const bool counts = (fslot[i] < 0) & (layer[i] != lid_layer) & (v2 == v2);
+    best = std::max(best, counts ? std::bit_cast<std::int64_t>(v2) : std::int64_t(0));
+  }
+  return std::bit_cast<double>(best);
+}
+
 void Particles::add(double px, double py, double pz, double r, double density, Role ro,
                     std::uint8_t sp) {
   x.push_back(px), y.push_back(py), z.push_back(pz);
@@ -1875,6 +1893,10 @@ void System::drift_range(int t, std::size_t b, std::size_t e, int buf, B&& befor
     std::array<double, kBlock> ux, d2;
     displacements(ce - c, L, W, &p.x[c], &p.y[c], &p.z[c], &st_.ref_x[c], &st_.ref_y[c],
                   &st_.ref_z[c], &layer_[c], layer_pred_.data(), ux.data(), d2.data());
+    if (fslot) {  // the partners' travel; a sub-stepped particle's own is in its sub-steps
+      v2max =
+          speed2_max(ce - c, &p.vx[c], &p.vy[c], &p.vz[c], &fslot[c], &layer_[c], lid_layer, v2max);
+    }
     for (std::size_t i = c; i < ce; ++i) {
       // The layer's running sum and largest deviation stay in registers while the layer
       // does not change (particles ordered by cell come layer by layer), instead of a load
@@ -1882,9 +1904,6 @@ void System::drift_range(int t, std::size_t b, std::size_t e, int buf, B&& befor
       // same bits.
       const auto a = layer_[i];
       if (a == lid_layer) continue;  // not moved yet
-      if (fslot && fslot[i] < 0) {   // the partners' travel; its own is in its sub-steps
-        v2max = std::max(v2max, p.vx[i] * p.vx[i] + p.vy[i] * p.vy[i] + p.vz[i] * p.vz[i]);
-      }
       if (a != la) {
         if (la >= 0) sum[std::size_t(la)] = lsum, dev[std::size_t(la)] = ldev;
         la = a, lsum = sum[std::size_t(a)], ldev = dev[std::size_t(a)];

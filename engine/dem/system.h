@@ -118,6 +118,14 @@ struct PlaneForces {
 // one against another. Not during a step.
 int set_distance_test_lanes(int lanes);
 
+// The larger of m and the largest squared speed v^2 = (vx^2 + vy^2) + vz^2 of particles [0, n)
+// (the arrays start at the first) that are not sub-stepped (fslot < 0) and not in layer
+// lid_layer; a NaN speed counts as 0. The drift's measure of the sub-stepped particles'
+// partners' travel, vectorised: here for the test that compares it with one particle at a time.
+double speed2_max(std::size_t n, const double* vx, const double* vy, const double* vz,
+                  const std::int32_t* fslot, const std::int32_t* layer, std::int32_t lid_layer,
+                  double m);
+
 class System {
  public:
   System(Particles p, double length_m, double width_m, ContactLaw law, double dt_s,

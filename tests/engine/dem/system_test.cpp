@@ -6,12 +6,17 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <array>
+#include <bit>
 #include <cmath>
+#include <cstdint>
+#include <limits>
 #include <memory>
 #include <numbers>
 #include <random>
 #include <string>
+#include <vector>
 
 #include "engine/dem/contact/linear_oscillator.h"
 #include "engine/dem/geometry.h"
@@ -842,6 +847,46 @@ Bounce bounce(double v) {
   out.diverged = s.diverged();
   out.rebuilds = s.rebuilds();
   return out;
+}
+
+// The drift's largest partner speed, vectorised (an integer max of the values' bit patterns),
+// against one particle at a time with std::max, bit for bit: speeds from 0 through subnormal
+// to infinite, NaNs, sub-stepped particles and the lid's layer left out, every length from 0
+// to 40 (the vector loops' tails) and a start value above and below the particles'.
+TEST(MultipleTimeStepping, PartnerSpeedMaxIsThatOfOneParticleAtATime) {
+  std::mt19937_64 rng(7);
+  std::uniform_real_distribution<double> u(-3, 3);
+  std::uniform_int_distribution<int> pick(0, 15);
+  const double special[] = {0.0,
+                            -0.0,
+                            4.9e-324,
+                            1e-160,
+                            std::numeric_limits<double>::infinity(),
+                            std::numeric_limits<double>::quiet_NaN(),
+                            1e160};
+  const std::int32_t lid = 5;
+  for (int trial = 0; trial < 200; ++trial) {
+    const std::size_t n = std::size_t(trial % 41);
+    std::vector<double> vx(n), vy(n), vz(n);
+    std::vector<std::int32_t> fslot(n), layer(n);
+    for (std::size_t i = 0; i < n; ++i) {
+      const int k = pick(rng);
+      vx[i] = k < 7 ? special[k] : u(rng), vy[i] = u(rng), vz[i] = k == 8 ? -0.0 : u(rng);
+      if (k == 9) vy[i] = 0, vz[i] = 0;
+      fslot[i] = pick(rng) == 0 ? 3 : -1;
+      layer[i] = pick(rng) == 0 ? lid : pick(rng) % 5;
+    }
+    const double m0 = trial % 3 == 0 ? 50.0 : 0.0;
+    double expected = m0;
+    for (std::size_t i = 0; i < n; ++i) {
+      if (fslot[i] >= 0 || layer[i] == lid) continue;
+      expected = std::max(expected, vx[i] * vx[i] + vy[i] * vy[i] + vz[i] * vz[i]);
+    }
+    const double got =
+        speed2_max(n, vx.data(), vy.data(), vz.data(), fslot.data(), layer.data(), lid, m0);
+    EXPECT_EQ(std::bit_cast<std::uint64_t>(got), std::bit_cast<std::uint64_t>(expected))
+        << "trial " << trial << ": " << got << " against " << expected;
+  }
 }
 
 TEST(MultipleTimeStepping, FastIntruderNeverOutrunsTheList) {
