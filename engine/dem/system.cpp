@@ -675,6 +675,17 @@ SEGSCALE_SIMD_CLONES void displacements(std::size_t n, double L, double W,
   }
 }
 
+// Particles [0, n)'s packed rows (x, y, z, r): a loop GCC turns into in-register transposes and
+// whole-line stores, where one particle at a time stored four doubles apart: paper L2, one
+// thread 1.017x and 1.025x (8 paired rounds each, 7 and 8 won), two 1.008x (8, 5 won).
+SEGSCALE_SIMD_CLONES void pack_rows(std::size_t n, const double* __restrict x,
+                                    const double* __restrict y, const double* __restrict z,
+                                    const double* __restrict r, double* __restrict out) {
+  for (std::size_t i = 0; i < n; ++i) {
+    out[4 * i] = x[i], out[4 * i + 1] = y[i], out[4 * i + 2] = z[i], out[4 * i + 3] = r[i];
+  }
+}
+
 // What the force pass adds to a free particle besides its contacts, and the closing half kick.
 struct BodyForces {
   double gravity_mps2, drag_per_s, kn_npm, gamma_n;
@@ -1886,7 +1897,7 @@ void System::drift_range(int t, std::size_t b, std::size_t e, int buf, B&& befor
                &p.fz[c], &p.tx[c], &p.ty[c], &p.tz[c], &p.vx[c], &p.vy[c], &p.vz[c], &p.wx[c],
                &p.wy[c], &p.wz[c], &p.x[c], &p.y[c], &p.z[c]);
     if (packed_) {  // while the block is in L1
-      for (std::size_t i = c; i < ce; ++i) pack_xyzr(i, buf);
+      pack_xyzr(c, ce, buf);
       for (; xi < exp.size() && std::size_t(exp[xi]) < ce; ++xi)
         pack_motion(std::size_t(exp[xi]), buf);
     }
@@ -1917,6 +1928,11 @@ void System::drift_range(int t, std::size_t b, std::size_t e, int buf, B&& befor
   range_out_[std::size_t(t)].vmax2 = v2max;
   range_out_[std::size_t(t)].layer_span = {lo, hi};
   if (xi > 0) end_streams();
+}
+
+void System::pack_xyzr(std::size_t b, std::size_t e, int buf) {
+  const auto& p = st_.p;
+  pack_rows(e - b, &p.x[b], &p.y[b], &p.z[b], &p.radius[b], xyzr_[buf] + 4 * b);
 }
 
 void System::pack_motion(std::size_t i, int buf) {
@@ -1959,7 +1975,7 @@ void System::drift_lid(int t) {
       p.vx[i] = lid.vx_mps, p.vy[i] = 0, p.vz[i] = lid.vz_mps;
       p.x[i] += dt * lid.vx_mps, p.z[i] += dt * lid.vz_mps;
       if (packed_) {
-        pack_xyzr(i, cur_);
+        pack_xyzr(i, i + 1, cur_);
         while (xi < exp.size() && exp[xi] < k) ++xi;
         if (xi < exp.size() && exp[xi] == k) pack_motion(i, cur_);
       }

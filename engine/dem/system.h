@@ -247,18 +247,14 @@ class System {
   // one thread, paper L2); motion_: its vx, vy, vz, wx, wy, wz, radius and inverse mass, one
   // line, which a range's pair loop reads for the other ranges' particles (see
   // compute_forces). Two copies of each on more than one thread (cur_ the current one), none
-  // of motion_ on one. pack_positions() fills the current copies and sets packed_; pack(i, buf)
-  // keeps particle i current once moved, and the drift writes a motion record only where
+  // of motion_ on one. pack_positions() fills the current copies and sets packed_; pack(i) keeps
+  // particle i current once moved, and the drift writes a motion record only where
   // another range reads it (export_idx_). One copy of xyzr_ on two threads, the exports' rows
   // kept in slots of their own and copied in at each force job's start, ran 0.994x (paper L2,
   // vCPUs on two dies, the same bits): the second copy costs nothing measurable (a racy single
   // copy's 1.03x came from the race's 9 to 11 % fewer contacts; README "Performance").
   void pack_positions();
-  void pack_xyzr(std::size_t i, int buf) {
-    const auto& p = st_.p;
-    double* q = xyzr_[buf] + 4 * i;
-    q[0] = p.x[i], q[1] = p.y[i], q[2] = p.z[i], q[3] = p.radius[i];
-  }
+  void pack_xyzr(std::size_t b, std::size_t e, int buf);  // particles [b, e)' rows
   // A motion record, read by another range's pair loop in the next job (its owner never reads
   // it): written past this core's caches (non-temporal stores, a whole line each), where a plain
   // store had to take each line back from the reading core first (two dies apart on some
@@ -277,7 +273,7 @@ class System {
   // repack (pack_positions) and single particles moved outside the drift (the lid's, the
   // sub-stepped ones). The drift packs its blocks itself, records only for export_idx_.
   void pack(std::size_t b, std::size_t e, int buf) {
-    for (std::size_t i = b; i < e; ++i) pack_xyzr(i, buf);
+    pack_xyzr(b, e, buf);
     if (threads_ > 1) {
       for (std::size_t i = b; i < e; ++i) pack_motion(i, buf);
       end_streams();
