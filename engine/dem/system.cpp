@@ -1338,7 +1338,9 @@ void System::rebuild() {
   // Read once per candidate in the search, so kept as one byte per particle: the rank in the
   // low bits, and a wall flag (pairs of two wall particles are never listed).
   constexpr std::uint8_t kWallBit = 4;
-  search_flags_.assign(n + 8, 0);  // padded for scan_runs_8's eight-byte loads
+  // Padded for scan_runs_8's eight-byte loads: every byte below n is written in the pass below.
+  search_flags_.resize(n + 8);
+  std::fill(search_flags_.begin() + std::ptrdiff_t(n), search_flags_.end(), std::uint8_t(0));
   st_.ref_x.resize(n), st_.ref_y.resize(n), st_.ref_z.resize(n);
   run_equal_parts(n, kWorkParts, [&](int, std::size_t b, std::size_t e) {
     for (std::size_t i = b; i < e; ++i) {
@@ -1553,7 +1555,7 @@ void System::rebuild() {
           }
         }
       }
-      touching += scan_runs(run_lo.data(), run_hi.data(), nruns);  // the gathered runs
+      if (nruns > 0) touching += scan_runs(run_lo.data(), run_hi.data(), nruns);  // gathered
       work[i + 1] = kWorkParticle + double(m - std::size_t(nl.start[i])) +
                     (kWorkContact - kWorkEntry) * touching;
     }
