@@ -2,6 +2,7 @@
 # Two threads against one on a shared VM (a benchmark: it prints figures and asserts nothing).
 #
 #   bash tests/bench/dem_threads.sh [PRESET] [SCALE] [STEPS] [ROUNDS]   (default L2 paper 3000 10)
+#   TILE=2,2 bash tests/bench/dem_threads.sh ...   (the prepared cell tiled NX by NY: dem_bench --tile)
 #
 # The two vCPUs of a shared VM need not run alike (here one often ran a quarter slower than the
 # other, and which one changed over time), so "one thread" depends on the core it landed on.
@@ -29,10 +30,11 @@ team_bench=${TEAM_BENCH:-build/team_bench}
 [ "$(nproc)" -ge 2 ] || { echo "dem_threads.sh: needs 2 CPUs, this machine has $(nproc)" >&2; exit 2; }
 work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
-args=(--preset "$preset" --scale "$scale" --steps "$steps" --warmup 1000 --prepared "$work/p.snap")
+args=(--preset "$preset" --scale "$scale" --steps "$steps" --warmup 1000 --prepared "$work/p.snap"
+  ${TILE:+--tile "$TILE"})
 "$bench" "${args[@]}" --threads 1 > /dev/null  # prepares the cell once
 rate() { awk -v t="$1" '$1 == t {print $3}' "$2"; }
-echo "# $(lscpu | sed -n 's/^Model name: *//p'), $(nproc) CPUs, $(date -u +%F); $preset/$scale, $steps steps"
+echo "# $(lscpu | sed -n 's/^Model name: *//p'), $(nproc) CPUs, $(date -u +%F); $preset/$scale${TILE:+ tiled $TILE}, $steps steps"
 printf '%-6s %-11s %-11s %-11s %-11s %-11s %-7s %-9s %-9s %s\n' round cpu0 cpu1 "2 threads" \
   "side cpu0" "side cpu1" "idle %" "2T/fast" "2T/mean" "2T/side"
 for r in $(seq "$rounds"); do
