@@ -57,21 +57,29 @@ set_tests_properties(bench.dem_bench_prepared PROPERTIES LABELS cli TIMEOUT 300
 segscale_bench(continuum_bench)
 segscale_bench(dem_error_bench)
 segscale_bench(team_bench)
+segscale_bench(two_core_bench)
 find_package(OpenMP)  # only for team_bench's comparison; the engine does not use it
 if(OpenMP_CXX_FOUND)
   target_link_libraries(team_bench PRIVATE OpenMP::OpenMP_CXX)
 endif()
-# team_bench refuses a bad argument by name (exit 2), and a short run prints every section.
-add_test(NAME bench.team_bench_refuses_bad_work
-  COMMAND ${CMAKE_COMMAND} -DEXPECTED=2 -DCMD=$<TARGET_FILE:team_bench> "-DARGS=--work-us;0"
-          "-DSTDERR_REGEX=--work-us 0: a number from 1 to 100000"
-          -P ${CMAKE_CURRENT_SOURCE_DIR}/support/expect_exit.cmake)
-add_test(NAME bench.team_bench_short
-  COMMAND ${CMAKE_COMMAND} -DEXPECTED=0 -DCMD=$<TARGET_FILE:team_bench> "-DARGS=--jobs;100;--work-us;20;--chunks;20;--rounds;1"
-          "-DSTDOUT_REGEX=core::Team, 2 members:.*(median: two threads joined after every job [0-9.]+x one thread, with no join [0-9.]+x|fixed jobs: not run)"
-          -P ${CMAKE_CURRENT_SOURCE_DIR}/support/expect_exit.cmake)
-set_tests_properties(bench.team_bench_refuses_bad_work bench.team_bench_short PROPERTIES
-  LABELS cli TIMEOUT 120)
+# A benchmark refuses a bad argument by name (exit 2, `refusal` on stderr), and a short run
+# prints every section (`sections` on stdout): bench.<name>_refuses_<what>, bench.<name>_short.
+function(segscale_bench_cli_tests name what bad_args refusal short_args sections)
+  add_test(NAME bench.${name}_refuses_${what}
+    COMMAND ${CMAKE_COMMAND} -DEXPECTED=2 -DCMD=$<TARGET_FILE:${name}> "-DARGS=${bad_args}"
+            "-DSTDERR_REGEX=${refusal}" -P ${CMAKE_CURRENT_SOURCE_DIR}/support/expect_exit.cmake)
+  add_test(NAME bench.${name}_short
+    COMMAND ${CMAKE_COMMAND} -DEXPECTED=0 -DCMD=$<TARGET_FILE:${name}> "-DARGS=${short_args}"
+            "-DSTDOUT_REGEX=${sections}" -P ${CMAKE_CURRENT_SOURCE_DIR}/support/expect_exit.cmake)
+  set_tests_properties(bench.${name}_refuses_${what} bench.${name}_short PROPERTIES
+    LABELS cli TIMEOUT 120)
+endfunction()
+segscale_bench_cli_tests(team_bench bad_work "--work-us;0" "--work-us 0: a number from 1 to 100000"
+  "--jobs;100;--work-us;20;--chunks;20;--rounds;1"
+  "core::Team, 2 members:.*(median: two threads joined after every job [0-9.]+x one thread, with no join [0-9.]+x|fixed jobs: not run)")
+segscale_bench_cli_tests(two_core_bench bad_passes "--passes;0"
+  "--passes 0: a whole number from 1 to 1000000" "--particles;512;--passes;20;--exported;64"
+  "(in turn on CPU 0: +range 0 +[0-9.]+ +range 1 +[0-9.]+.*CPUs 0 and 1 together: +range 0 +[0-9.]+|not run: needs 2 CPUs)")
 
 # segscale run end to end on a short L2 quick job, and a refusal with the stability reason.
 add_test(NAME cli.run_L2_quick_short
