@@ -200,8 +200,9 @@ int main(int argc, char** argv) {
     report("in turn on CPU 0:", ta, tb, passes, n);
   }
   for (const bool together : {false, true}) {
-    // turn counts the finished passes; range 1 starts pass it after range 0's (one after the
-    // other) or with it (together), and range 0 waits for range 1's before its next.
+    // started: the passes range 1 may begin; done1: those it finished. Range 1 begins pass it
+    // after range 0's (one after the other) or with it (together), and range 0 waits for range
+    // 1's before its next.
     std::atomic<int> started{0}, done1{0};
     double ta = 0, tb = 0;
     std::thread worker([&] {
