@@ -30,11 +30,14 @@
 
 #include "engine/core/team.h"
 #include "tests/bench/bench_args.h"
+#include "tests/bench/bench_cpu.h"
 #ifdef _OPENMP
 #include <omp.h>
 #endif
 
 namespace {
+
+using segscale::bench::pin_to;
 
 volatile int sink;
 
@@ -44,13 +47,6 @@ double us_per_job(int jobs, F&& one) {
   for (int k = 0; k < jobs; ++k) one();
   return std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0).count() /
          jobs;
-}
-
-bool pin_to(int cpu) {
-  cpu_set_t set;
-  CPU_ZERO(&set);
-  CPU_SET(cpu, &set);
-  return pthread_setaffinity_np(pthread_self(), sizeof set, &set) == 0;
 }
 
 // One-way latency of a cache line written on CPU `a` and then read on CPU `b` (ping-pong of

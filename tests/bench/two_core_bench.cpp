@@ -12,8 +12,6 @@
 // caches (three fifths of that back).
 //
 //   two_core_bench [--particles 3800] [--passes 5000] [--exported 330] [--stream-exports 0]
-#include <pthread.h>
-#include <sched.h>
 
 #include <algorithm>
 #include <atomic>
@@ -24,11 +22,14 @@
 
 #include "engine/core/line_aligned.h"
 #include "tests/bench/bench_args.h"
+#include "tests/bench/bench_cpu.h"
 #if defined(__x86_64__) && defined(__GNUC__)
 #include <immintrin.h>
 #endif
 
 namespace {
+
+using segscale::bench::pin_to;
 
 constexpr int kIn = 20, kOut = 10;
 using Column = segscale::core::LineVector<double>;
@@ -141,13 +142,6 @@ void pass(const Setup& s, Range& r, const Range& other, int it, bool low) {
     pack(r, c, 0, ex, s.stream_exports);
     pack(r, c, ex, r.n, false);
   }
-}
-
-bool pin_to(int cpu) {
-  cpu_set_t set;
-  CPU_ZERO(&set);
-  CPU_SET(cpu, &set);
-  return pthread_setaffinity_np(pthread_self(), sizeof set, &set) == 0;
 }
 
 double ns_since(std::chrono::steady_clock::time_point t0) {
